@@ -1,0 +1,30 @@
+"""The project's exception types.
+
+Every error a user can cause is an :class:`OwmError` whose message is one line naming the file,
+field or variable, the value found and what was expected. The CLI turns these into exit code 2
+with that line; anything else is a bug and keeps its traceback.
+"""
+
+
+class OwmError(ValueError):
+    """Base class of every user-facing error of owm_panel."""
+
+
+class InputError(OwmError):
+    """A physical input (Hs, Tp, γ, a limit, a measure name) is out of its valid range."""
+
+
+class DataFileError(OwmError):
+    """A data file (metocean, bathymetry, RAO, results) cannot be read as what it claims to be."""
+
+
+class CoverageError(OwmError):
+    """A requested point or period lies outside the data's coverage."""
+
+
+class ScenarioError(OwmError):
+    """A scenario file or field is invalid."""
+
+
+class RouteError(OwmError):
+    """A route is invalid: empty, zero-length leg, non-positive speed, crossing land."""
