@@ -48,9 +48,12 @@ __all__ = [
 def _shape(x, gamma, sigma_a, sigma_b):
     """Un-normalised JONSWAP shape in x = ω/ωp: x⁻⁵·exp(−1.25 x⁻⁴)·γ^r."""
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        sigma = np.where(x <= 1.0, sigma_a, sigma_b)
-        r = np.exp(-((x - 1.0) ** 2) / (2.0 * sigma**2))
-        g = x**-5 * np.exp(-1.25 * x**-4) * gamma**r
+        half_inv_var = np.where(x <= 1.0, 0.5 / sigma_a**2, 0.5 / sigma_b**2)
+        r = np.exp(-((x - 1.0) ** 2) * half_inv_var)
+        inv = 1.0 / x
+        inv4 = (inv * inv) ** 2
+        # x⁻⁵·exp(−1.25x⁻⁴)·γ^r in one exp: γ^r = exp(r·ln γ)
+        g = inv4 * inv * np.exp(r * np.log(gamma) - 1.25 * inv4)
     return np.where(x > 0, g, 0.0)
 
 

@@ -1,0 +1,759 @@
+"""Spectral response engine: many sea states × an RAO database → MSI, bow heave, motions.
+
+Two engines give the same quantities per state:
+
+- ``"direct"`` (the reference) builds, for every state and partition, the JONSWAP spectrum on
+  the engine's frequency grid, the encounter frequency from the finite-depth wavenumber, the RAO
+  amplitudes interpolated in depth, speed through the water and relative heading, and integrates
+  the response moments over the absolute frequency (physics reference §3).
+- ``"cached"`` precomputes the same moments per unit Hs over a grid of (depth, speed, heading, Tp)
+  once per vessel, γ and response points, keeps them on disk keyed on their content, and
+  interpolates them, using m_n ∝ Hs².
+
+Interpolation of the transfer functions (physics reference §7): point transfer functions (bow,
+seat) are formed as **complex** sums on the table nodes, where they are exact; then the
+*amplitude* of every channel is interpolated linearly in depth, speed and heading. Interpolating
+real and imaginary parts can cancel amplitude between two headings of different phase;
+interpolating amplitudes cannot, and the moments need only |H|. Outside the table the values are
+clamped to its edge and the state is flagged ``clamped``. Speeds through the water below zero
+(a current from astern faster than the vessel) are clamped to 0.
+
+The wave frequency is taken as the intrinsic frequency relative to the current, so
+ω_e = ω − k(ω, h)·U·cos β with U the speed *through the water* (vessel velocity over ground
+minus current velocity, projected on the course).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import comfort, response, spectra
+from .constants import ANTISYMMETRIC_DOFS, DOFS
+from .errors import DataFileError, InputError
+
+__all__ = [
+    "DEFAULT_OMEGA",
+    "ENGINES",
+    "CachedEngine",
+    "DirectEngine",
+    "ResponseTables",
+    "SeaStates",
+    "motion_summary",
+    "prepare_tables",
+]
+
+#: Engine frequency grid [rad/s]: log-spaced so that an 18 s swell peak (width ≈ 0.025 rad/s)
+#: gets ~4 points while a 2.5 s wind sea is still covered.
+DEFAULT_OMEGA = np.geomspace(0.12, 6.0, 200)
+
+#: Moments kept per channel. "m4w" is ∫|W_f(f_e)|² ω_e⁴ |H|² S dω, the ISO 2631-1 weighted
+#: acceleration variance of that channel.
+_MSI_MOMENTS = ("m0", "m2", "m4", "m4w")
+_ORDER = {"m0": 0, "m2": 2, "m4": 4, "m4w": 4}
+
+
+@dataclass(frozen=True)
+class SeaStates:
+    """Many states at once: P wave partitions per state, and the vessel's condition.
+
+    Attributes
+    ----------
+    hs, tp, beta : numpy.ndarray, shape (n, P)
+        Significant wave height [m], peak period [s] and relative heading β [°] of each
+        partition (180° head seas). A partition with ``hs == 0`` needs no ``tp`` or ``beta``.
+    speed : numpy.ndarray, shape (n,)
+        Speed through the water. [m s⁻¹]
+    depth : numpy.ndarray, shape (n,)
+        Water depth (bathymetry + water level). [m]
+    """
+
+    hs: np.ndarray
+    tp: np.ndarray
+    beta: np.ndarray
+    speed: np.ndarray
+    depth: np.ndarray
+
+    @classmethod
+    def from_partitions(cls, *, hs, tp, beta, speed, depth):
+        """Build from array-likes, broadcasting partitions to (n, P) and the rest to (n,)."""
+        hs = np.atleast_2d(np.asarray(hs, dtype=float))
+        tp = np.broadcast_to(np.asarray(tp, dtype=float), hs.shape)
+        beta = np.broadcast_to(np.asarray(beta, dtype=float), hs.shape)
+        n = hs.shape[0]
+        speed = np.broadcast_to(np.asarray(speed, dtype=float), (n,))
+        depth = np.broadcast_to(np.asarray(depth, dtype=float), (n,))
+        return cls(hs, tp, beta, speed, depth)
+
+    def __len__(self):
+        return self.hs.shape[0]
+
+    def unknown(self):
+        """True where a state cannot be computed: NaN depth or speed, or NaN Tp/β where Hs > 0."""
+        part = np.isnan(self.hs) | (
+            (np.nan_to_num(self.hs) > 0) & (np.isnan(self.tp) | np.isnan(self.beta))
+        )
+        return part.any(axis=1) | np.isnan(self.speed) | np.isnan(self.depth)
+
+    def take(self, sl):
+        return SeaStates(self.hs[sl], self.tp[sl], self.beta[sl], self.speed[sl], self.depth[sl])
+
+    def spread(self, offsets, weights):
+        """Split every partition into directions (cos-2s): Hs·√w each, β shifted by −offset."""
+        w = np.asarray(weights, dtype=float)
+        off = np.asarray(offsets, dtype=float)
+        n, p = self.hs.shape
+        hs = (self.hs[:, :, None] * np.sqrt(w)).reshape(n, p * w.size)
+        tp = np.repeat(self.tp, w.size, axis=1)
+        # a wave *coming from* θ + δ has β = ψ − θ − δ − 180: the offset enters with minus
+        beta = np.mod(self.beta[:, :, None] - off, 360.0).reshape(n, p * w.size)
+        return SeaStates(hs, tp, beta, self.speed, self.depth)
+
+
+@dataclass(frozen=True)
+class ResponseTables:
+    """RAO amplitudes of the response channels on the engine's grids (full heading circle).
+
+    Attributes
+    ----------
+    omega : numpy.ndarray (n_omega,)
+        Engine frequency grid. [rad s⁻¹]
+    depth, speed : numpy.ndarray
+        Table grids of the RAO database. [m], [m s⁻¹]
+    heading : numpy.ndarray
+        Headings over [0, 360), periodic. [°]
+    amplitude : numpy.ndarray (n_depth, n_speed, n_heading, n_channel, n_omega)
+        |H| of each channel. [m m⁻¹] or [rad m⁻¹]
+    channels : tuple of str
+        Channel names: dofs (``"heave"``, ``"roll"``, …) and points (``"bow"``, ``"seat"``).
+    msi_channels : tuple of str
+        Channels whose MSI/MSDV moments are kept (m0, m2, m4, m4w); the others keep m0.
+    key : str
+        Content hash of the RAO values and settings (for caches).
+    """
+
+    omega: np.ndarray
+    depth: np.ndarray
+    speed: np.ndarray
+    heading: np.ndarray
+    amplitude: np.ndarray
+    channels: tuple
+    msi_channels: tuple
+    key: str
+    gamma: float = 3.3
+    moment_labels: tuple = field(default=())
+
+    def moment_index(self, channel, moment):
+        return self.moment_labels.index(f"{channel}.{moment}")
+
+    @property
+    def amplitude32(self):
+        cached = self.__dict__.get("_amplitude32")
+        if cached is None:
+            cached = np.ascontiguousarray(self.amplitude, dtype=np.float32)
+            object.__setattr__(self, "_amplitude32", cached)
+        return cached
+
+
+def _content_hash(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            h.update(str(p.dtype).encode())
+            h.update(str(p.shape).encode())
+            h.update(np.ascontiguousarray(p).tobytes())
+        else:
+            h.update(repr(p).encode())
+    return h.hexdigest()[:24]
+
+
+def _point(rao, name):
+    raw = rao.attrs.get(f"{name}_point")
+    if raw is None:
+        raise DataFileError(
+            f"RAO database {rao.attrs.get('name', '?')!r}: attribute '{name}_point' is missing; "
+            "expected (x, y, z) relative to the reference point [m]"
+        )
+    return float(raw[0]), float(raw[1])
+
+
+def _complex_channels(rao, channels, points):
+    """Complex channel values on the table nodes, dims (depth, speed, heading, channel, omega)."""
+    h = rao["rao"].transpose("depth", "speed", "heading", "dof", "omega")
+    out = []
+    for ch in channels:
+        if ch in DOFS:
+            out.append(h.sel(dof=ch).values)
+        else:
+            x, y = points[ch]
+            out.append(
+                response.point_transfer_function(
+                    h.sel(dof="heave").values, h.sel(dof="roll").values,
+                    h.sel(dof="pitch").values, x=x, y=y,
+                )
+            )
+    return np.stack(out, axis=3)
+
+
+def _mirror_sign(channels, points):
+    """Per channel: how the complex value maps under β → 360° − β (sign flips, point y → −y)."""
+    return [
+        (-1.0 if ch in ANTISYMMETRIC_DOFS else 1.0) if ch in DOFS else None for ch in channels
+    ]
+
+
+def prepare_tables(
+    rao: xr.Dataset,
+    *,
+    channels=("heave", "roll", "pitch", "bow"),
+    msi_channels=("heave",),
+    omega=None,
+    points=None,
+    gamma=3.3,
+) -> ResponseTables:
+    """Channel amplitude tables of an RAO database on the engine grid, over the full circle.
+
+    Parameters
+    ----------
+    rao : xarray.Dataset
+        RAO database (docs/conventions.md): complex ``rao`` over (dof, depth, speed, heading,
+        omega), headings covering 0–180° (mirrored here) or the full circle.
+    channels : tuple of str
+        Dofs and points to tabulate; a point name ``p`` uses the attribute ``p_point`` (x, y, z)
+        unless ``points`` gives it.
+    msi_channels : tuple of str
+        Channels for which MSI and MSDV moments are kept.
+    omega : array-like, optional
+        Engine frequency grid, default :data:`DEFAULT_OMEGA`. [rad s⁻¹]
+    points : dict, optional
+        ``{name: (x, y)}`` overriding the database's point attributes. [m]
+    gamma : float
+        JONSWAP γ the tables (and cached moments) are for. [-]
+
+    Notes
+    -----
+    Amplitudes are resampled from the RAO's ω grid onto the engine grid linearly; below the
+    table's lowest ω the lowest value is kept (long waves), above its highest ω the response is
+    taken as zero (a small hull does not follow waves much shorter than itself).
+    """
+    omega = DEFAULT_OMEGA if omega is None else np.asarray(omega, dtype=float)
+    pts = {ch: _point(rao, ch) for ch in channels if ch not in DOFS}
+    if points:
+        pts.update({k: (float(v[0]), float(v[1])) for k, v in points.items()})
+    missing = [ch for ch in msi_channels if ch not in channels]
+    if missing:
+        raise InputError(f"msi_channels {missing} are not among the channels {list(channels)}")
+    heading = np.asarray(rao["heading"].values, dtype=float)
+    values = _complex_channels(rao, channels, pts)
+    if heading.max() <= 180.0 + 1e-9:
+        # β in (180, 360): value at 360 − β with antisymmetric dofs flipped; points use −y.
+        mirror_pts = {k: (x, -y) for k, (x, y) in pts.items()}
+        mirrored = _complex_channels(rao, channels, mirror_pts)
+        signs = _mirror_sign(channels, pts)
+        for i, s in enumerate(signs):
+            if s is not None:
+                mirrored[:, :, :, i] *= s
+        inner = (heading > 1e-9) & (heading < 180.0 - 1e-9)
+        mheading = 360.0 - heading[inner][::-1]
+        mvalues = mirrored[:, :, inner][:, :, ::-1]
+        heading = np.concatenate([heading, mheading])
+        values = np.concatenate([values, mvalues], axis=2)
+    amp = np.abs(values)
+    rao_omega = np.asarray(rao["omega"].values, dtype=float)
+    # resample in ω: linear, constant below, zero above the table
+    j = np.clip(np.searchsorted(rao_omega, omega) - 1, 0, rao_omega.size - 2)
+    t = np.clip((omega - rao_omega[j]) / (rao_omega[j + 1] - rao_omega[j]), 0.0, 1.0)
+    amp = amp[..., j] * (1.0 - t) + amp[..., j + 1] * t
+    amp[..., omega > rao_omega[-1] * (1 + 1e-12)] = 0.0
+    labels = tuple(
+        f"{ch}.{m}" for ch in channels for m in (_MSI_MOMENTS if ch in msi_channels else ("m0",))
+    )
+    key = _content_hash(
+        np.asarray(rao["rao"].values), np.asarray(rao["depth"].values),
+        np.asarray(rao["speed"].values), np.asarray(rao["heading"].values), rao_omega, omega,
+        tuple(channels), tuple(msi_channels), sorted(pts.items()), float(gamma),
+    )
+    return ResponseTables(
+        omega=omega,
+        depth=np.asarray(rao["depth"].values, dtype=float),
+        speed=np.asarray(rao["speed"].values, dtype=float),
+        heading=heading,
+        amplitude=np.ascontiguousarray(amp),
+        channels=tuple(channels),
+        msi_channels=tuple(msi_channels),
+        key=key,
+        gamma=float(gamma),
+        moment_labels=labels,
+    )
+
+
+class _LogTable:
+    """A smooth function tabulated on a log-uniform grid, read back by O(1) linear interpolation
+    (index arithmetic, no search): the hot path calls it for every (state, ω)."""
+
+    def __init__(self, x_min, x_max, n, values_of):
+        self.log_x0 = np.log(x_min)
+        self.step = (np.log(x_max) - self.log_x0) / (n - 1)
+        self.n = n
+        self.values = values_of(np.exp(self.log_x0 + self.step * np.arange(n)))
+
+    def __call__(self, x):
+        x = np.asarray(x)
+        dt = x.dtype.type
+        u = (np.log(np.maximum(x, dt(1e-30))) - dt(self.log_x0)) / dt(self.step)
+        u = np.clip(u, dt(0.0), dt(self.n - 1.001))
+        i = u.astype(np.intp)
+        t = u - i
+        v = self.values.astype(x.dtype, copy=False)
+        return v[i] * (1 - t) + v[i + 1] * t
+
+
+class _DispersionTable:
+    """k(ω, h) on the engine's ω grid for depths log-spaced over 0.2–1000 m, interpolated
+    linearly in ln h per state: the depth index is found once per state, not per (state, ω).
+    Within 2e-6 of the Newton solution (tests check)."""
+
+    def __init__(self, omega, *, n=3000, h_min=0.2, h_max=1000.0):
+        self.log_h0 = np.log(h_min)
+        self.step = (np.log(h_max) - self.log_h0) / (n - 1)
+        self.n = n
+        h = np.exp(self.log_h0 + self.step * np.arange(n))
+        self.k = spectra.wavenumber(omega[None, :], h[:, None])
+
+    def __call__(self, depth):
+        u = np.clip((np.log(depth) - self.log_h0) / self.step, 0.0, self.n - 1.000001)
+        i = u.astype(np.intp)
+        t = (u - i)[:, None]
+        return self.k[i] * (1.0 - t) + self.k[i + 1] * t
+
+
+# |W_f(f)|² on a fine log grid (smooth in log f): replaces the complex filter per (state, ω).
+_WF2 = _LogTable(1e-4, 100.0, 20000, lambda f: np.abs(comfort.wf_transfer(f)) ** 2)
+
+
+def _wf2(frequency_hz):
+    return _WF2(frequency_hz)
+
+
+def _weights(grid, x, *, periodic=None):
+    """Indices (i0, i1) and weight w1 of linear interpolation on a sorted grid, and clamping."""
+    grid = np.asarray(grid, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if grid.size == 1:
+        z = np.zeros(x.shape, dtype=np.intp)
+        return z, z, np.zeros(x.shape), np.zeros(x.shape, dtype=bool)
+    if periodic is not None:
+        xm = np.mod(x, periodic)
+        ext = np.concatenate([grid, [grid[0] + periodic]])
+        i0 = np.clip(np.searchsorted(ext, xm, side="right") - 1, 0, grid.size - 1)
+        w1 = (xm - ext[i0]) / (ext[i0 + 1] - ext[i0])
+        i1 = np.where(i0 + 1 == grid.size, 0, i0 + 1)
+        return i0, i1, w1, np.zeros(x.shape, dtype=bool)
+    clamped = (x < grid[0]) | (x > grid[-1])
+    xc = np.clip(x, grid[0], grid[-1])
+    i0 = np.clip(np.searchsorted(grid, xc, side="right") - 1, 0, grid.size - 2)
+    w1 = (xc - grid[i0]) / (grid[i0 + 1] - grid[i0])
+    return i0, i0 + 1, w1, clamped
+
+
+def _corner_weights(tables: ResponseTables, depth, speed, beta):
+    """Flat table indices (n, 8) and weights (n, 8) of the trilinear corners, clamped flag."""
+    d0, d1, wd, cd = _weights(tables.depth, depth)
+    s0, s1, ws, cs = _weights(tables.speed, np.maximum(speed, 0.0))
+    h0, h1, wh, _ = _weights(tables.heading, beta, periodic=360.0)
+    ns, nh = tables.speed.size, tables.heading.size
+    idx, w = [], []
+    for di, dw in ((d0, 1.0 - wd), (d1, wd)):
+        for si, sw in ((s0, 1.0 - ws), (s1, ws)):
+            for hi, hw in ((h0, 1.0 - wh), (h1, wh)):
+                idx.append((di * ns + si) * nh + hi)
+                w.append(dw * sw * hw)
+    return np.stack(idx, axis=1), np.stack(w, axis=1), cd | cs | (speed < 0)
+
+
+def _interp_amplitude(tables: ResponseTables, depth, speed, beta):
+    """Trilinear |H| per state: (n, n_channel, n_omega) float32, and a clamped flag per state.
+
+    One gather of the 8 corners and one contraction; float32 halves the memory traffic of the
+    hot path (relative round-off ~1e-7, far below the interpolation error itself).
+    """
+    idx, w, clamped = _corner_weights(tables, depth, speed, beta)
+    flat = tables.amplitude32.reshape(-1, *tables.amplitude32.shape[3:])
+    return np.einsum("ic,icjw->ijw", w.astype(np.float32), flat[idx], optimize=True), clamped
+
+
+class DirectEngine:
+    """The reference engine: spectra × interpolated RAOs integrated per state.
+
+    Parameters
+    ----------
+    tables : ResponseTables
+        Channel amplitude tables from :func:`prepare_tables`.
+    chunk : int
+        States per vectorised block (bounds memory: ~ chunk × channels × n_omega × 8 bytes × 3).
+    """
+
+    name = "direct"
+
+    def __init__(self, tables: ResponseTables, *, chunk=4096):
+        self.tables = tables
+        self.chunk = int(chunk)
+        self._w = response.trapezoid_weights(tables.omega)
+        self._dispersion = _DispersionTable(tables.omega)
+        labels = tables.moment_labels
+        self._m0_cols = np.array([labels.index(f"{ch}.m0") for ch in tables.channels])
+        self._msi_idx = [tables.channels.index(ch) for ch in tables.msi_channels]
+        self._msi_cols = [labels.index(f"{ch}.m0") for ch in tables.msi_channels]
+
+    def moments(self, states: SeaStates, *, progress=None):
+        """Response moments per state, shape (n, n_moments) in ``tables.moment_labels`` order.
+
+        Unknown states (see :meth:`SeaStates.unknown`) get NaN; ``clamped`` flags states
+        outside the RAO table's depth or speed range.
+        """
+        n = len(states)
+        out = np.full((n, len(self.tables.moment_labels)), np.nan)
+        clamped = np.zeros(n, dtype=bool)
+        unknown = states.unknown()
+        for start in range(0, n, self.chunk):
+            sl = slice(start, min(n, start + self.chunk))
+            ok = ~unknown[sl]
+            if ok.any():
+                block, cl = self._block(states.take(sl), ok)
+                out[sl][ok] = block
+                clamped[sl][ok] = cl
+            if progress is not None:
+                progress(sl.stop, n)
+        return out, clamped
+
+    def _block(self, st: SeaStates, ok):
+        t = self.tables
+        om = t.omega
+        hs, tp, beta = st.hs[ok], st.tp[ok], st.beta[ok]
+        speed, depth = st.speed[ok], st.depth[ok]
+        m = len(speed)
+        k = self._dispersion(depth)  # (m, nω), shared by partitions
+        uc = np.maximum(speed, 0.0)
+        res = np.zeros((m, len(t.moment_labels)))
+        clamped = np.zeros(m, dtype=bool)
+        for p in range(hs.shape[1]):
+            live = hs[:, p] > 0
+            if not live.any():
+                continue
+            idx = np.nonzero(live)[0]
+            s = spectra.jonswap(om, hs[idx, p, None], tp[idx, p, None], t.gamma)
+            amp, cl = _interp_amplitude(t, depth[idx], speed[idx], beta[idx, p])
+            clamped[idx] |= cl
+            we = np.abs(om - k[idx] * (uc[idx] * np.cos(np.deg2rad(beta[idx, p])))[:, None])
+            we = we.astype(np.float32)
+            e = (s * self._w).astype(np.float32)[:, None, :] * (amp * amp)  # (i, nch, nω)
+            res[idx[:, None], self._m0_cols] += e.sum(axis=-1)
+            if self._msi_idx:
+                we2 = we * we
+                wf2 = _wf2(we / np.float32(2.0 * np.pi)).astype(np.float32)
+                for c, col in zip(self._msi_idx, self._msi_cols, strict=True):
+                    e2 = e[:, c] * we2
+                    e4 = e2 * we2
+                    res[idx, col + 1] += e2.sum(axis=-1)
+                    res[idx, col + 2] += e4.sum(axis=-1)
+                    res[idx, col + 3] += (e4 * wf2).sum(axis=-1)
+        return res, clamped
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("OWM_PANEL_CACHE")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "owm_panel"
+
+
+def _atomic_save_npz(path: Path, **arrays):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(buf.getvalue())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+#: Default Tp grid of the cached tables [s], log-spaced.
+TABLE_TP = np.geomspace(1.5, 25.0, 96)
+#: Grids of the W_f-weighted acceleration table (MSDV only): heading step [°] and speed spacing
+#: [m/s] fine at low speed, where following seas fold the encounter frequency through zero.
+WF_HEADING_STEP = 2.5
+WF_SPEED_STEP = (0.25, 4.0, 0.5)
+
+# Doppler expansion of the even moments: with ω_e = ω − x·k, x = U cos β,
+#   m_n = Σ_j C(n, j) (−x)^j ∫ ω^(n−j) k^j |H|² S dω,
+# so tabulating the partial moments P_(a,b) = ∫ ω^a k^b |H|² S dω (which depend on U and β only
+# through |H|) makes m2 and m4 exact polynomials in x for every state.
+_PARTIALS = ((0, 0), (2, 0), (1, 1), (0, 2), (4, 0), (3, 1), (2, 2), (1, 3), (0, 4))
+
+
+def _speed_grid(rao_speeds, steps):
+    """Speeds over the RAO range with the given (fine, switch, coarse) spacing, nodes kept."""
+    lo, hi = float(rao_speeds[0]), float(rao_speeds[-1])
+    if hi <= lo:
+        return np.asarray(rao_speeds, dtype=float)
+    fine, switch, coarse = steps
+    grid = np.concatenate([np.arange(lo, min(switch, hi), fine), np.arange(switch, hi, coarse)])
+    return np.unique(np.concatenate([grid[grid < hi], rao_speeds]))
+
+
+def _refine(grid, factor):
+    """Grid with ``factor − 1`` evenly spaced points inserted in every interval."""
+    grid = np.asarray(grid, dtype=float)
+    if grid.size < 2 or factor <= 1:
+        return grid
+    t = np.arange(factor) / factor
+    inner = (grid[:-1, None] + np.diff(grid)[:, None] * t).ravel()
+    return np.concatenate([inner, grid[-1:]])
+
+
+def _quadrilinear(tab, axes, points, *, periodic_axis=2):
+    """Linear interpolation of ``tab[(d, s, h, t, m)]`` at per-state points, summed over corners."""
+    ws = []
+    for ax, (grid, x) in enumerate(zip(axes, points, strict=True)):
+        i0, i1, w1, cl = _weights(grid, x, periodic=360.0 if ax == periodic_axis else None)
+        ws.append(((i0, 1.0 - w1), (i1, w1), cl))
+    acc = 0.0
+    for di, dw in ws[0][:2]:
+        for si, sw in ws[1][:2]:
+            for hi, hw in ws[2][:2]:
+                for ti, tw in ws[3][:2]:
+                    acc = acc + (dw * sw * hw * tw)[:, None] * tab[di, si, hi, ti]
+    clamped = ws[0][2] | ws[1][2] | ws[3][2]
+    return acc, clamped
+
+
+class CachedEngine:
+    """Per-unit-Hs moment tables over (depth, speed, heading, Tp), interpolated per state.
+
+    Parameters
+    ----------
+    tables : ResponseTables
+        Channel amplitude tables from :func:`prepare_tables`.
+    depth, speed, heading, tp : array-like, optional
+        Table grids. Default: 16 depths spaced geometrically over the RAO depth range, the RAO
+        speeds with midpoints, the RAO headings refined four times, :data:`TABLE_TP`.
+        [m], [m s⁻¹], [°], [s]
+    cache : bool or path
+        Keep the tables on disk (default folder ``$OWM_PANEL_CACHE`` or ``~/.cache/owm_panel``),
+        keyed on the content of the RAO values, the settings and the grids; ``False`` keeps them
+        in memory only.
+
+    Notes
+    -----
+    Moments of a partition scale exactly with Hs², so a table per unit Hs holds every sea
+    state, and the partitions' moments add. The Doppler factor enters the even moments as a
+    polynomial in x = U cos β (see ``_PARTIALS``): the tables hold the partial moments
+    ∫ωᵃkᵇ|H|²S dω, which vary with speed and heading only through the RAO amplitudes, and m2 and
+    m4 are rebuilt exactly for each state's x. The only approximation left is the linear
+    interpolation of the partial moments between table nodes (in ln Tp for the period). The
+    W_f-weighted acceleration (MSDV) has no such expansion: its ratio to m4 (the effective
+    |W_f|², between 0 and ~1) is tabulated on a finer (speed, heading) grid and multiplies the
+    exact m4.
+    """
+
+    name = "cached"
+
+    def __init__(self, tables: ResponseTables, *, depth=None, speed=None, heading=None, tp=None,
+                 cache=True, progress=None):
+        self.tables = tables
+        d = tables.depth
+        self.depth = (
+            np.asarray(depth, dtype=float) if depth is not None
+            else (np.geomspace(d[0], d[-1], 16) if d.size > 1 and d[0] > 0 else d)
+        )
+        self.speed = np.asarray(speed, dtype=float) if speed is not None else _refine(
+            tables.speed, 2)
+        h = tables.heading
+        self.heading = np.asarray(heading, dtype=float) if heading is not None else (
+            _refine(np.concatenate([h, [360.0]]), 4)[:-1])
+        self.tp = np.asarray(TABLE_TP if tp is None else tp, dtype=float)
+        self.wf_speed = _speed_grid(tables.speed, WF_SPEED_STEP)
+        # the effective |W_f|² hardly depends on depth: a few depths suffice
+        self.wf_depth = self.depth[np.unique(np.linspace(0, self.depth.size - 1, 4).round())
+                                   .astype(int)]
+        self.wf_heading = np.arange(0.0, 360.0, WF_HEADING_STEP)
+        self._log_tp = np.log(self.tp)
+        self.key = _content_hash(
+            tables.key, self.depth, self.speed, self.heading, self.tp, self.wf_depth,
+            self.wf_speed,
+            self.wf_heading, _PARTIALS, "cached/2",
+        )
+        path = None
+        if cache:
+            root = Path(cache) if not isinstance(cache, bool) else _cache_dir()
+            path = root / f"moments-{self.key}.npz"
+        self.partial, self.wf = self._load(path)
+        if self.partial is None:
+            self.partial, self.wf = self._build(progress)
+            if path is not None:
+                _atomic_save_npz(path, partial=self.partial, wf=self.wf)
+
+    def _load(self, path):
+        if path is None or not path.exists():
+            return None, None
+        try:
+            with np.load(path) as z:
+                partial, wf = z["partial"], z["wf"]
+        except (OSError, ValueError, KeyError, EOFError):
+            return None, None  # a damaged cache file is rebuilt, never trusted
+        expect = (self.depth.size, self.speed.size, self.heading.size, self.tp.size)
+        if partial.shape[:4] != expect:
+            return None, None
+        return partial, wf
+
+    def _build(self, progress):
+        """All tables as matrix products: for Hs = 1 the spectrum depends on Tp only, so with
+        S[tp, ω]·w tabulated once and a kernel G[ω, quantity] per (depth, speed, heading)
+        node, each table block is S @ G (BLAS), exactly the direct engine's sums."""
+        t = self.tables
+        om = t.omega
+        spec = spectra.jonswap(om, 1.0, self.tp[:, None], t.gamma) * response.trapezoid_weights(om)
+        nch, nmsi = len(t.channels), len(t.msi_channels)
+        msi_idx = [t.channels.index(ch) for ch in t.msi_channels]
+        n_part = nch + nmsi * (len(_PARTIALS) - 1)
+        partial = np.empty(
+            (self.depth.size, self.speed.size, self.heading.size, self.tp.size, n_part),
+            np.float32,
+        )
+        wf = np.empty(
+            (self.wf_depth.size, self.wf_speed.size, self.wf_heading.size, self.tp.size, nmsi),
+            np.float32,
+        )
+        steps = self.depth.size * self.speed.size + self.wf_depth.size * self.wf_speed.size
+        done = 0
+
+        def amplitudes(d, u, headings):
+            n = headings.size
+            amp, _ = _interp_amplitude(t, np.full(n, d), np.full(n, u), headings)
+            return amp.astype(float)  # (n_heading, nch, nω)
+
+        for i, (d, k) in enumerate(zip(self.depth, _DispersionTable(om)(self.depth),
+                                       strict=True)):
+            powers = np.stack([om**a * k**b for a, b in _PARTIALS[1:]])
+            for j, u in enumerate(self.speed):
+                a2 = amplitudes(d, u, self.heading) ** 2
+                g = np.concatenate([a2] + [a2[:, c, None, :] * powers for c in msi_idx], axis=1)
+                partial[i, j] = np.einsum("tw,hqw->htq", spec, g, optimize=True)
+                done += 1
+                if progress is not None:
+                    progress(done, steps)
+        cos_b = np.cos(np.deg2rad(self.wf_heading))
+        for i, (d, k) in enumerate(zip(self.wf_depth, _DispersionTable(om)(self.wf_depth),
+                                       strict=True)):
+            for j, u in enumerate(self.wf_speed):
+                we = np.abs(om[None, :] - k[None, :] * (u * cos_b)[:, None])
+                g = amplitudes(d, u, self.wf_heading)[:, msi_idx] ** 2 * (we**4)[:, None, :]
+                m4 = np.einsum("tw,hqw->htq", spec, g, optimize=True)
+                m4w = np.einsum(
+                    "tw,hqw->htq", spec, g * _wf2(we / (2.0 * np.pi))[:, None, :], optimize=True)
+                # the weighting's effective |W_f|² varies far more gently than m4w itself
+                wf[i, j] = np.divide(m4w, m4, out=np.zeros_like(m4), where=m4 > 0)
+                done += 1
+                if progress is not None:
+                    progress(done, steps)
+        return partial, wf
+
+    def moments(self, states: SeaStates, *, progress=None):
+        """Interpolated response moments per state (same layout as :meth:`DirectEngine.moments`)."""
+        t = self.tables
+        n = len(states)
+        unknown = states.unknown()
+        labels = t.moment_labels
+        out = np.zeros((n, len(labels)))
+        clamped = np.zeros(n, dtype=bool)
+        nch = len(t.channels)
+        m0_cols = [labels.index(f"{ch}.m0") for ch in t.channels]
+        speed = np.maximum(states.speed, 0.0)
+        clamped |= states.speed < 0
+        for p in range(states.hs.shape[1]):
+            hs = np.nan_to_num(states.hs[:, p])
+            live = np.nonzero(hs > 0)[0]
+            if live.size == 0:
+                continue
+            h2 = (hs[live] ** 2)[:, None]
+            beta = states.beta[live, p]
+            pts = (states.depth[live], speed[live], beta, np.log(states.tp[live, p]))
+            part, cl = _quadrilinear(
+                self.partial, (self.depth, self.speed, self.heading, self._log_tp), pts)
+            wfm, _ = _quadrilinear(
+                self.wf, (self.wf_depth, self.wf_speed, self.wf_heading, self._log_tp), pts)
+            clamped[live] |= cl
+            part = part * h2
+            out[live[:, None], m0_cols] += part[:, :nch]
+            x = (speed[live] * np.cos(np.deg2rad(beta)))[:, None]
+            for q, ch in enumerate(t.msi_channels):
+                c0 = labels.index(f"{ch}.m0")
+                pp = part[:, nch + 8 * q: nch + 8 * (q + 1)]  # (2,0),(1,1),(0,2),(4,0)…(0,4)
+                m2 = pp[:, 0] - 2 * x[:, 0] * pp[:, 1] + x[:, 0] ** 2 * pp[:, 2]
+                xs = x[:, 0]
+                m4 = (pp[:, 3] - 4 * xs * pp[:, 4] + 6 * xs**2 * pp[:, 5] - 4 * xs**3 * pp[:, 6]
+                      + xs**4 * pp[:, 7])
+                out[live, c0 + 1] += m2
+                out[live, c0 + 2] += m4
+                out[live, c0 + 3] += wfm[:, q] * m4
+            if progress is not None:
+                progress(p + 1, states.hs.shape[1])
+        out[unknown] = np.nan
+        return out, clamped
+
+
+ENGINES = {"direct": DirectEngine, "cached": CachedEngine}
+
+
+def motion_summary(tables: ResponseTables, moments, *, measure="mean_abs", msi_channel="heave"):
+    """Per-state MSI, significant motions and the weighted acceleration from moments.
+
+    Parameters
+    ----------
+    tables : ResponseTables
+        The tables the moments were computed with (for the moment layout).
+    moments : numpy.ndarray (n, n_moments)
+        Output of an engine's ``moments``.
+    measure : {"mean_abs", "rms", "seed"}
+        MSI acceleration measure (:func:`owm_panel.comfort.msi_from_moments`).
+    msi_channel : str
+        Channel the MSI and MSDV are evaluated on (``"heave"`` at the reference point as in the
+        seed, or a point such as ``"seat"``).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``msi`` [%], ``frequency_msi`` [Hz], ``acceleration_msi`` [m s⁻²], ``msi_out_of_range``
+        (bool), ``weighted_rms`` (W_f-weighted rms vertical acceleration [m s⁻²]) and the
+        significant amplitude ``2√m0`` of every channel (rotations in degrees). NaN stays NaN.
+    """
+    if msi_channel not in tables.msi_channels:
+        raise InputError(
+            f"MSI channel {msi_channel!r} has no MSI moments; expected one of "
+            f"{list(tables.msi_channels)}"
+        )
+    col = {lab: i for i, lab in enumerate(tables.moment_labels)}
+    m2 = moments[:, col[f"{msi_channel}.m2"]]
+    m4 = moments[:, col[f"{msi_channel}.m4"]]
+    out = {
+        "msi": comfort.msi_from_moments(m2, m4, measure=measure),
+        "frequency_msi": comfort.mean_encounter_frequency(m2, m4),
+        "acceleration_msi": comfort.acceleration_from_m4(m4, measure=measure),
+        "weighted_rms": np.sqrt(np.clip(moments[:, col[f"{msi_channel}.m4w"]], 0.0, None)),
+    }
+    out["msi_out_of_range"] = ~comfort.msi_in_fit_range(out["frequency_msi"]) & ~np.isnan(m2)
+    for ch in tables.channels:
+        sig = response.significant_amplitude(moments[:, col[f"{ch}.m0"]])
+        out[ch] = np.rad2deg(sig) if ch in ("roll", "pitch", "yaw") else sig
+    return out
