@@ -1,0 +1,1757 @@
+"""Metocean and bathymetry input, and vectorised sampling of both at many points.
+
+The ``metocean`` module turns the files O&M planners already have into the **standard metocean
+dataset** of ``docs/conventions.md`` and samples it, with a bathymetry grid, at the (time, lon,
+lat) points of many trips at once.
+
+Readers, one per source, each with its ``VARIABLE_MAP`` (source name → name used here), convert
+on read and nowhere else:
+
+- :func:`read_cmems` — Copernicus Marine waves (``VHM0_WW, VTM01_WW, VMDR_WW, VHM0_SW1, …,
+  VHM0, VTPK, VMDR, VTM02, VTM10``) and physics (``zos, uo, vo``);
+- :func:`read_era5` — ERA5 waves and wind (``swh, pp1d, mwd, mwp, shww, mpww, mdww, shts, mpts,
+  mdts, u10, v10``), longitude 0–360 and descending latitude;
+- :func:`read_nora3` — NORA3 CSV or NetCDF as the ``metocean-api`` package writes them; NORA3
+  wave directions are *going-to*;
+- :func:`read_owm_panel` — the project's own schema (``owm_panel_schema = "metocean/1"``),
+  written by :func:`write_metocean`.
+
+:func:`open_metocean` reads one or several files, detects their format and merges them (waves
+from one, wind from another, currents and water level from a third) with the rule stated in its
+docstring. :func:`open_bathymetry` reads GEBCO/EMODnet-style grids. :func:`sample` interpolates
+both, linearly in time and space, at up to millions of points with precomputed index/weight
+arithmetic (no per-point loop, no ``Dataset.interp``), loading only the slab of the grid the
+points need.
+
+Conventions (physics reference §1): waves and wind *coming-from*, currents *going-to*, degrees
+clockwise from North; SI units; time is UTC without time zone.
+
+References
+----------
+.. [1] Copernicus Marine, "Product user manual for the Global Ocean Waves Reanalysis
+   GLOBAL_MULTIYEAR_WAV_001_032," CMEMS-GLO-PUM-001-032.
+.. [2] ECMWF, "Parameter database," https://codes.ecmwf.int/grib/param-db/ (mwp, mpww, mpts:
+   "spectral mean wave period obtained using the reciprocal frequency moment", i.e. Tm−1,0;
+   mp1: first moment, Tm01; mp2: second moment, Tm02; pp1d: peak period).
+.. [3] MET Norway, "NORA3 wave and wind hindcast," https://thredds.met.no; the CSV layout is the
+   one of the ``metocean-api`` package (MET-OM/metocean-api).
+.. [4] K. Hasselmann et al., "Measurements of wind-wave growth and swell decay during the Joint
+   North Sea Wave Project (JONSWAP)," Dtsch. Hydrogr. Z., Reihe A, no. 12, 1973.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import re
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+from numpy.lib.stride_tricks import as_strided
+from scipy import integrate
+
+from . import spectra
+from .constants import KNOT
+from .errors import CoverageError, DataFileError, InputError
+from .nomenclature import NOMENCLATURE, set_attributes
+
+__all__ = [
+    "BATHYMETRY_SCHEMA",
+    "DEFAULT_MAX_GAP",
+    "GROUPS",
+    "READERS",
+    "SCHEMA",
+    "STANDARD_VARIABLES",
+    "check_period",
+    "check_route_in_grid",
+    "coverage",
+    "land_crossings",
+    "open_bathymetry",
+    "open_metocean",
+    "read_cmems",
+    "read_era5",
+    "read_nora3",
+    "read_owm_panel",
+    "sample",
+    "still_water_depth",
+    "write_bathymetry",
+    "write_metocean",
+]
+
+#: Global attribute value marking the project's own metocean NetCDF schema.
+SCHEMA = "metocean/1"
+#: Global attribute value marking the project's own bathymetry NetCDF schema.
+BATHYMETRY_SCHEMA = "bathymetry/1"
+#: Variables of the standard metocean dataset, in their canonical order.
+STANDARD_VARIABLES = (
+    "hs_sea", "tp_sea", "dir_sea", "hs_swell", "tp_swell", "dir_swell",
+    "wind_speed", "wind_dir", "water_level", "current_speed", "current_dir",
+)  # fmt: skip
+#: Variable groups: a source supplies a whole group or none of it.
+GROUPS = {
+    "waves": ("hs_sea", "tp_sea", "dir_sea", "hs_swell", "tp_swell", "dir_swell"),
+    "wind": ("wind_speed", "wind_dir"),
+    "water_level": ("water_level",),
+    "currents": ("current_speed", "current_dir"),
+}
+#: Longest interval between two valid records that :func:`open_metocean` bridges linearly.
+DEFAULT_MAX_GAP = pd.Timedelta("6h")
+
+# The group variable whose all-NaN time stamps mark a missing record (tp/dir may be NaN where
+# the partition is calm, so they cannot tell a hole from a calm).
+_PRIMARY = {
+    "waves": ("hs_sea", "hs_swell"),
+    "wind": ("wind_speed",),
+    "water_level": ("water_level",),
+    "currents": ("current_speed",),
+}
+_DIRECTIONS = ("dir_sea", "dir_swell", "wind_dir")
+_SPATIAL = ("latitude", "longitude")
+
+# Accepted spellings of each canonical unit and their factor to it (compared lower-case, with
+# runs of blanks collapsed).
+_UNIT_ALIASES = {
+    "m": {
+        "m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
+        "cm": 0.01, "centimeter": 0.01, "centimeters": 0.01, "centimetre": 0.01,
+        "centimetres": 0.01, "mm": 0.001,
+    },
+    "s": {"s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0},
+    "degree": {
+        "degree": 1.0, "degrees": 1.0, "deg": 1.0, "°": 1.0, "degree true": 1.0,
+        "degrees true": 1.0, "degree_true": 1.0, "degrees_true": 1.0,
+    },
+    "m s-1": {
+        "m s-1": 1.0, "m/s": 1.0, "m s**-1": 1.0, "m.s-1": 1.0, "m s^-1": 1.0, "ms-1": 1.0,
+        "meter second-1": 1.0, "meters second-1": 1.0, "metre second-1": 1.0,
+        "meter/second": 1.0, "cm s-1": 0.01, "cm/s": 0.01, "knot": KNOT, "knots": KNOT,
+        "kn": KNOT, "kt": KNOT,
+    },
+}  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# small helpers
+
+
+def _name(path) -> str:
+    return Path(path).name
+
+
+def _fail(path, message: str) -> DataFileError:
+    return DataFileError(f"metocean file '{_name(path)}': {message}")
+
+
+def _timestamp(value) -> str:
+    return str(np.datetime_as_string(np.datetime64(value, "s"), unit="m"))
+
+
+def _canonical_unit(name: str) -> str:
+    return NOMENCLATURE[name].units
+
+
+def _convert_units(da: xr.DataArray, unit: str, *, path, variable: str,
+                   notes: list) -> xr.DataArray:  # fmt: skip
+    """Return ``da`` in ``unit`` (m, s, degree or m s-1) from its ``units`` attribute.
+
+    A missing ``units`` attribute is read as the source's documented unit (recorded in
+    ``notes``); a unit that is not a spelling of ``unit`` is an error naming the variable.
+    """
+    found = da.attrs.get("units")
+    if found is None or str(found).strip() in ("", "-"):
+        notes.append(f"{variable}: no units attribute, read as {unit}")
+        factor = 1.0
+    else:
+        key = " ".join(str(found).strip().lower().split())
+        factor = _UNIT_ALIASES[unit].get(key)
+        if factor is None:
+            raise _fail(
+                path,
+                f"variable '{variable}' has units '{found}'; expected {unit} "
+                f"(one of: {', '.join(_UNIT_ALIASES[unit])})",
+            )
+    out = da.astype(np.float64) * factor if factor != 1.0 else da.astype(np.float64)
+    out.attrs = {}
+    return out
+
+
+def _bearing(east, north):
+    """Bearing of the vector (east, north), clockwise from North in [0, 360). [°]"""
+    if isinstance(east, xr.DataArray):
+        return np.degrees(np.arctan2(east, north)) % 360.0
+    out = np.degrees(np.arctan2(east, north))
+    out += 360.0 * (out < 0.0)  # in place: cheaper than % on millions of points
+    return out
+
+
+def _coming_from(u, v):
+    """Coming-from direction of a wind vector (u east, v north). [°]"""
+    return _bearing(-u, -v)
+
+
+def _going_to(u, v):
+    """Going-to direction of a current vector (u east, v north). [°]"""
+    return _bearing(u, v)
+
+
+@lru_cache(maxsize=16)
+def _tm10_ratio(gamma: float) -> float:
+    """Tm−1,0 / Tp of the JONSWAP shape (0.90330 at γ = 3.3, 0.85722 at γ = 1). [-]
+
+    Tm−1,0 = m₋₁/m₀ in Hz = 2π·m₋₁/m₀ in rad/s; evaluated on the normalised spectrum of
+    :func:`owm_panel.spectra.jonswap` with Tp = 1 s, split at the peak ωp = 2π.
+    """
+    peak = 2.0 * np.pi
+
+    def density(w):
+        return float(spectra.jonswap(np.float64(w), 1.0, 1.0, gamma))
+
+    def moment(f):
+        lo = integrate.quad(f, 0.0, peak, limit=200, epsabs=0, epsrel=1e-11)[0]
+        hi = integrate.quad(f, peak, np.inf, limit=200, epsabs=0, epsrel=1e-11)[0]
+        return lo + hi
+
+    return 2.0 * np.pi * moment(lambda w: density(w) / w) / moment(density)
+
+
+def _tp_from_mean_period(period: xr.DataArray, kind: str, *, gamma: float = 3.3) -> xr.DataArray:
+    """Peak period from a mean period of a JONSWAP sea (physics reference §2). [s]
+
+    ``kind`` is ``"tm01"`` (m0/m1), ``"tm02"`` (√(m0/m2)) or ``"tm10"`` (m−1/m0, the energy
+    period). The ratios are those of :func:`owm_panel.spectra.period_ratios` and
+    :func:`_tm10_ratio`: 0.83433, 0.77740 and 0.90330 at γ = 3.3.
+    """
+    tm01, tm02 = spectra.period_ratios(gamma)
+    ratio = {"tm01": tm01, "tm02": tm02, "tm10": _tm10_ratio(float(gamma))}[kind]
+    return period / ratio
+
+
+def _as_timedelta(value, what: str) -> pd.Timedelta:
+    try:
+        out = pd.Timedelta(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} = {value!r}; expected a duration such as '1h'") from None
+    if pd.isna(out) or out <= pd.Timedelta(0):
+        raise InputError(f"{what} = {value!r}; expected a positive duration")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# coordinates and time axis
+
+
+def _open_netcdf(path, *, chunks=None) -> xr.Dataset:
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"metocean file '{path}': no such file")
+    try:
+        return xr.open_dataset(path, chunks=chunks)
+    except (OSError, ValueError, RuntimeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise _fail(path, f"cannot be read as NetCDF ({first}); expected a NetCDF file") from None
+
+
+def _standardise_coords(ds: xr.Dataset, path) -> xr.Dataset:
+    """Rename, sort and check coordinates: ``time`` ascending and unique, ``latitude`` and
+    ``longitude`` ascending with longitude in [−180, 180), ensembles on ``member``."""
+    renames = {}
+    for old, new in (("valid_time", "time"), ("lat", "latitude"), ("lon", "longitude"),
+                     ("number", "member"), ("realization", "member")):  # fmt: skip
+        if old in ds.variables and new not in ds.variables:
+            renames[old] = new
+    ds = ds.rename(renames)
+    if "member" in ds.variables and "member" not in ds.dims:
+        ds = ds.drop_vars("member")  # ERA5's scalar 'number' of a deterministic run
+    if "expver" in ds.dims:
+        raise _fail(path, "has an 'expver' dimension; expected one experiment version")
+    ds = ds.drop_vars([v for v in ("expver",) if v in ds.variables])
+    if "time" not in ds.dims:
+        raise _fail(path, f"has no 'time' dimension (dims {tuple(ds.dims)}); expected time")
+    if not np.issubdtype(ds["time"].dtype, np.datetime64):
+        raise _fail(path, f"'time' has dtype {ds['time'].dtype} (not decoded); expected CF "
+                          "times with a 'units' attribute such as 'hours since 1950-01-01'")
+    _check_times(ds["time"].values, path)
+    for dim in _SPATIAL:
+        if dim in ds.variables and dim not in ds.dims:
+            continue  # a scalar position of a point series, handled by the reader
+        if dim not in ds.dims:
+            continue
+        values = np.asarray(ds[dim].values, dtype=np.float64)
+        if dim == "longitude" and (values.max() >= 180.0 or values.min() < -180.0):
+            ds = ds.assign_coords(longitude=((values + 180.0) % 360.0) - 180.0)
+        if ds.sizes[dim] > 1 and not np.all(np.diff(ds[dim].values) > 0):
+            ds = ds.sortby(dim)
+        values = np.asarray(ds[dim].values, dtype=np.float64)
+        if values.size > 1 and not np.all(np.diff(values) > 0):
+            k = int(np.flatnonzero(np.diff(values) <= 0)[0])
+            raise _fail(path, f"'{dim}' has a duplicated value {values[k]}; expected unique "
+                              "coordinates")
+        ds = ds.assign_coords({dim: values})
+    return ds
+
+
+def _check_times(times: np.ndarray, path, *, variable: str = "time") -> None:
+    """Raise naming the first duplicated or unsorted time stamp."""
+    if times.size and np.isnat(times).any():
+        k = int(np.flatnonzero(np.isnat(times))[0])
+        raise _fail(path, f"'{variable}' value {k} is missing (NaT); expected valid times")
+    step = np.diff(times.astype("datetime64[ns]").astype(np.int64))
+    bad = np.flatnonzero(step <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        kind = "duplicated" if step[bad[0]] == 0 else "unsorted"
+        raise _fail(
+            path,
+            f"'{variable}' is {kind} at index {k} ({_timestamp(times[k])} after "
+            f"{_timestamp(times[k - 1])}); expected strictly increasing times",
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# assembling the wave partitions (shared by every reader)
+
+
+_PERIOD_KINDS = (("tp", None), ("tm01", "tm01"), ("tm10", "tm10"), ("tm02", "tm02"))
+
+
+def _period_chain(raw: dict, names: Mapping[str, str], notes: list, suffix: str = ""):
+    """Peak period from the first available of Tp, Tm01, Tm−1,0, Tm02 (mean periods converted
+    with the JONSWAP γ = 3.3 ratio); where it is NaN the next available one fills in.
+
+    Returns the period and the source name it mainly comes from, or (None, None)."""
+    result, first = None, None
+    for key, kind in _PERIOD_KINDS:
+        key = key + suffix
+        if key not in raw:
+            continue
+        period = raw[key] if kind is None else _tp_from_mean_period(raw[key], kind)
+        label = f"tp{suffix or ' (total sea)'}"
+        if result is None:
+            result, first = period, names[key]
+            if kind is not None:
+                notes.append(f"{label} from {names[key]} ({kind}) with the JONSWAP γ = 3.3 ratio")
+        else:
+            result = result.fillna(period)
+            notes.append(f"{label}: where {first} is NaN, from {names[key]}"
+                         + ("" if kind is None else f" ({kind}, JONSWAP γ = 3.3 ratio)"))
+    return result, first
+
+
+def _assemble_waves(raw: dict, names: Mapping[str, str], path, notes: list) -> dict:
+    """Standard wave variables from a reader's intermediate ones (empty if the file has none).
+
+    Intermediate names: ``hs, tp, tm01, tm02, tm10, dir`` (total sea) and the same with
+    ``_sea``, ``_swell`` and ``_swell2`` suffixes; directions are already coming-from.
+
+    Rules (recorded in ``notes``, which end up in the dataset's ``conversions`` attribute):
+
+    - partitions present: sea and swell as given; a secondary swell is merged into the swell by
+      energy, Hs = √(Hs₁² + Hs₂²), keeping the primary swell's period and direction; a missing
+      partition has Hs = 0;
+    - a partition without its own period or direction takes the total sea's (peak period, or a
+      mean period converted with the JONSWAP γ = 3.3 ratio) and mean direction;
+    - total sea only: it is the sea partition and the swell is zero (Hs 0, Tp and dir NaN).
+    """
+    partitioned = "hs_sea" in raw or "hs_swell" in raw
+    if not partitioned and "hs" not in raw:
+        return {}
+
+    def need(value, expected):
+        if value is None:
+            raise _fail(path, f"has wave heights but no {expected}; expected one of them")
+        return value
+
+    tp_total, tp_name = _period_chain(raw, names, notes)
+    dir_total = raw.get("dir")
+    period_names = ", ".join(n for k, n in names.items() if k in ("tp", "tm01", "tm10", "tm02"))
+    out = {}
+    if not partitioned:
+        notes.append(f"total sea only ({names['hs']}): put in the sea partition, swell Hs = 0")
+        out["hs_sea"] = raw["hs"]
+        out["tp_sea"] = need(tp_total, f"wave period ({period_names})")
+        out["dir_sea"] = need(dir_total, f"wave direction ({names.get('dir', 'dir')})")
+        zero = xr.zeros_like(raw["hs"]).where(raw["hs"].notnull())
+        out["hs_swell"] = zero
+        out["tp_swell"] = xr.full_like(zero, np.nan)
+        out["dir_swell"] = xr.full_like(zero, np.nan)
+        return out
+    template = raw.get("hs_sea", raw.get("hs_swell"))
+    for part in ("sea", "swell"):
+        hs = raw.get(f"hs_{part}")
+        if hs is None:
+            notes.append(f"no {part} partition in the file: hs_{part} = 0")
+            hs = xr.zeros_like(template).where(template.notnull())
+        if part == "swell" and "hs_swell2" in raw:
+            notes.append(
+                f"secondary swell {names['hs_swell2']} merged into the swell by energy, "
+                f"Hs = sqrt({names.get('hs_swell', 'hs_swell')}² + {names['hs_swell2']}²)"
+            )
+            hs = np.sqrt(hs**2 + raw["hs_swell2"].fillna(0.0) ** 2)
+        tp, _ = _period_chain(raw, names, notes, f"_{part}")
+        if tp is None:
+            tp = need(tp_total, f"wave period ({period_names})")
+            notes.append(f"tp_{part}: no partition period in the file, total-sea {tp_name} used")
+        direction = raw.get(f"dir_{part}")
+        if direction is None:
+            direction = need(dir_total, f"wave direction ({names.get('dir', 'dir')})")
+            notes.append(
+                f"dir_{part}: no partition direction in the file, total-sea {names['dir']} used"
+            )
+        out[f"hs_{part}"], out[f"tp_{part}"], out[f"dir_{part}"] = hs, tp, direction
+    return out
+
+
+def _finish_reader(out: dict, ds: xr.Dataset, path, fmt: str, notes: list,
+                   attrs: Mapping | None = None) -> xr.Dataset:  # fmt: skip
+    """Build the reader's dataset (whole groups only), with provenance attributes."""
+    if not out:
+        raise _fail(path, f"has none of the {fmt} variables this reader knows; expected some of "
+                          f"{', '.join(READER_MAPS[fmt])}")
+    result = xr.Dataset({k: v for k, v in out.items()}, coords={"time": ds["time"]})
+    for dim in (*_SPATIAL, "member"):
+        if dim in ds.dims:
+            result = result.assign_coords({dim: ds[dim]})
+    result = result.reset_coords(drop=True)
+    allowed = {"member", "time", *_SPATIAL}
+    for var in result.data_vars:
+        if not set(result[var].dims) <= allowed:
+            raise _fail(path, f"variable '{var}' has dims {result[var].dims}; expected time and "
+                              "latitude/longitude (a rectilinear grid) or time only")
+    keep = [d for d in ("member", "time", *_SPATIAL) if d in result.dims]
+    result = result.transpose(*keep)
+    result.attrs = {
+        "source_format": fmt,
+        "source_file": str(Path(path).resolve()),
+        "conversions": "; ".join(dict.fromkeys(notes)),
+        **(attrs or {}),
+    }
+    return set_attributes(result)
+
+
+def _collect(ds: xr.Dataset, variable_map: Mapping[str, str], path, notes: list,
+             units: Mapping[str, str]) -> tuple[dict, dict]:  # fmt: skip
+    """Intermediate variables in canonical units, and intermediate → source names."""
+    raw, names = {}, {}
+    for source, name in variable_map.items():
+        if source in ds.data_vars:
+            raw[name] = _convert_units(ds[source], units[name], path=path, variable=source,
+                                       notes=notes)  # fmt: skip
+            names[name] = source
+    return raw, names
+
+
+def _unit_of(name: str) -> str:
+    """Canonical unit of an intermediate name (hs*, tp*/tm*, dir*, u/v/speed, level)."""
+    if name.startswith(("hs", "water_level")):
+        return "m"
+    if name.startswith(("tp", "tm")):
+        return "s"
+    if name.startswith(("dir", "wind_dir")):
+        return "degree"
+    return "m s-1"
+
+
+def _units_for(variable_map: Mapping[str, str]) -> dict:
+    return {name: _unit_of(name) for name in variable_map.values()}
+
+
+def _wind_and_currents(raw: dict, names: Mapping[str, str], path) -> dict:
+    out = {}
+    if "u_wind" in raw or "v_wind" in raw:
+        if not ("u_wind" in raw and "v_wind" in raw):
+            have, miss = ("u10", "v10") if "u_wind" in raw else ("v10", "u10")
+            raise _fail(path, f"has wind component '{have}' but not '{miss}'; expected both")
+        out["wind_speed"] = np.hypot(raw["u_wind"], raw["v_wind"])
+        out["wind_dir"] = _coming_from(raw["u_wind"], raw["v_wind"])
+    elif "wind_speed" in raw or "wind_dir" in raw:
+        for key in ("wind_speed", "wind_dir"):
+            if key not in raw:
+                other = names.get("wind_speed", names.get("wind_dir"))
+                raise _fail(path, f"has '{other}' but no wind {key.split('_')[1]}; expected both "
+                                  "wind speed and direction")
+            out[key] = raw[key]
+    if "water_level" in raw:
+        out["water_level"] = raw["water_level"]
+    if "u_current" in raw or "v_current" in raw:
+        if not ("u_current" in raw and "v_current" in raw):
+            have = names.get("u_current", names.get("v_current"))
+            raise _fail(path, f"has current component '{have}' but not the other; expected "
+                              "both uo and vo")
+        out["current_speed"] = np.hypot(raw["u_current"], raw["v_current"])
+        out["current_dir"] = _going_to(raw["u_current"], raw["v_current"])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# readers
+
+#: CMEMS (Copernicus Marine) wave and physics names → intermediate names. VTM01_* are mean
+#: periods Tm01, VTM10 the energy period Tm−1,0, VTM02 the zero-crossing period; VMDR* are
+#: coming-from; uo/vo are eastward/northward velocity; zos the sea surface height.
+VARIABLE_MAP_CMEMS = {
+    "VHM0_WW": "hs_sea", "VTM01_WW": "tm01_sea", "VMDR_WW": "dir_sea",
+    "VHM0_SW1": "hs_swell", "VTM01_SW1": "tm01_swell", "VMDR_SW1": "dir_swell",
+    "VHM0_SW2": "hs_swell2",
+    "VHM0": "hs", "VTPK": "tp", "VMDR": "dir", "VTM10": "tm10", "VTM02": "tm02",
+    "zos": "water_level", "uo": "u_current", "vo": "v_current",
+}  # fmt: skip
+
+#: ERA5 (ECMWF) short names → intermediate names. mwp, mpww and mpts are Tm−1,0 (reciprocal
+#: frequency moment, ECMWF parameter database), mp1 is Tm01, mp2 Tm02, pp1d the peak period;
+#: mwd/mdww/mdts are coming-from; u10/v10 the 10 m wind; wind/dwi the wave model's 10 m wind.
+VARIABLE_MAP_ERA5 = {
+    "shww": "hs_sea", "pp1dw": "tp_sea", "mpww": "tm10_sea", "mdww": "dir_sea",
+    "shts": "hs_swell", "pp1ds": "tp_swell", "mpts": "tm10_swell", "mdts": "dir_swell",
+    "swh": "hs", "pp1d": "tp", "mp1": "tm01", "mwp": "tm10", "mp2": "tm02", "mwd": "dir",
+    "u10": "u_wind", "v10": "v_wind", "wind": "wind_speed", "dwi": "wind_dir",
+}  # fmt: skip
+
+#: NORA3 (``metocean-api``) names → intermediate names. ``thq*`` are going-to directions,
+#: converted to coming-from on read; tp* are peak periods, tm1/tm2 the mean periods Tm01/Tm02.
+VARIABLE_MAP_NORA3 = {
+    "hs_sea": "hs_sea", "tp_sea": "tp_sea", "thq_sea": "dirto_sea",
+    "hs_swell": "hs_swell", "tp_swell": "tp_swell", "thq_swell": "dirto_swell",
+    "hs": "hs", "tp": "tp", "tm1": "tm01", "tm2": "tm02", "thq": "dirto",
+    "wind_speed_10m": "wind_speed", "wind_direction_10m": "wind_dir",
+}  # fmt: skip
+
+
+def read_cmems(path, *, chunks=None) -> xr.Dataset:
+    """Read a Copernicus Marine wave and/or physics NetCDF file into standard variables.
+
+    Parameters
+    ----------
+    path : str or path-like
+        NetCDF file with CMEMS names (:data:`VARIABLE_MAP_CMEMS`).
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset` for lazy (dask) reading.
+
+    Returns
+    -------
+    xarray.Dataset
+        The standard variables of the groups the file provides (waves, water level, currents),
+        on ``time`` and (``latitude``, ``longitude``) ascending; provenance and every fallback
+        used in the attribute ``conversions``.
+
+    Notes
+    -----
+    Partitions without their own period or direction (the MFWAM reanalysis gives VHM0_WW and
+    VHM0_SW1 but no VTM01_* or VMDR_*) take the total sea's VTPK and VMDR; the secondary swell
+    VHM0_SW2 is merged into the swell by energy (see :func:`_assemble_waves`). Physics
+    velocities at several depths are taken at the shallowest one. Land cells stay NaN.
+    """
+    ds = _standardise_coords(_open_netcdf(path, chunks=chunks), path)
+    if "depth" in ds.dims:
+        ds = ds.isel(depth=int(np.argmin(np.abs(ds["depth"].values))), drop=True)
+    notes: list[str] = []
+    raw, names = _collect(ds, VARIABLE_MAP_CMEMS, path, notes, _units_for(VARIABLE_MAP_CMEMS))
+    out = _assemble_waves(raw, names, path, notes)
+    out.update(_wind_and_currents(raw, names, path))
+    return _finish_reader(out, ds, path, "cmems", notes)
+
+
+def read_era5(path, *, chunks=None) -> xr.Dataset:
+    """Read an ERA5 (ECMWF) single-level wave/wind NetCDF file into standard variables.
+
+    Parameters
+    ----------
+    path : str or path-like
+        NetCDF file with ECMWF short names (:data:`VARIABLE_MAP_ERA5`), as the Climate Data
+        Store delivers it (``time`` or ``valid_time``, longitude 0–360 or −180–180, latitude
+        descending).
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset`.
+
+    Returns
+    -------
+    xarray.Dataset
+        Waves and wind in standard variables, longitude in [−180, 180), latitude ascending.
+
+    Notes
+    -----
+    ECMWF's partition periods ``mpww`` and ``mpts`` and the total ``mwp`` are mean periods from
+    the reciprocal frequency moment, Tm−1,0 = m₋₁/m₀ (not Tm01), see [2]_. They become peak
+    periods with the JONSWAP γ = 3.3 ratio Tm−1,0/Tp = 0.90330; ``mp1`` (Tm01) and ``mp2``
+    (Tm02) use 0.83433 and 0.77740. The peak periods ``pp1d``, ``pp1dw``, ``pp1ds`` are used as
+    they are when present. Wind comes from ``u10``/``v10`` (speed √(u² + v²), coming-from
+    direction atan2(−u, −v)) or the wave model's ``wind``/``dwi``.
+    """
+    ds = _standardise_coords(_open_netcdf(path, chunks=chunks), path)
+    notes: list[str] = []
+    raw, names = _collect(ds, VARIABLE_MAP_ERA5, path, notes, _units_for(VARIABLE_MAP_ERA5))
+    out = _assemble_waves(raw, names, path, notes)
+    out.update(_wind_and_currents(raw, names, path))
+    return _finish_reader(out, ds, path, "era5", notes)
+
+
+_NORA3_POSITION = re.compile(r"LONGITUDE:\s*([-+0-9.eE]+)[,;\s]+LATITUDE:\s*([-+0-9.eE]+)")
+
+
+def _read_nora3_csv(path) -> tuple[xr.Dataset, dict, dict]:
+    """The NORA3 CSV's table as a point dataset, its units and the position of its parts."""
+    header, units, positions = [], {}, {}
+    try:
+        with open(path, encoding="utf8") as f:
+            for line in f:
+                if not line.startswith("#"):
+                    break
+                header.append(line)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _fail(path, f"cannot be read as text ({exc}); expected a CSV file") from None
+    for line in header:
+        match = _NORA3_POSITION.search(line)
+        if match:
+            product = line[1:].split(";")[0].split()[0]
+            positions[product] = (float(match.group(1)), float(match.group(2)))
+        fields = line[1:].rstrip("\n").split(";")
+        if len(fields) == 4 and fields[0] != "Variable_name":
+            units[fields[0]] = fields[3]
+    try:
+        table = pd.read_csv(path, skiprows=len(header), index_col=0)
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise _fail(path, f"cannot be parsed as CSV ({exc}); expected a metocean-api CSV") from None
+    if table.index.name != "time":
+        raise _fail(path, f"first column is '{table.index.name}'; expected 'time'")
+    try:
+        times = pd.to_datetime(table.index, utc=True).tz_localize(None)
+    except (ValueError, TypeError) as exc:
+        raise _fail(path, f"column 'time' has a value that is not a time ({exc})") from None
+    bad = [c for c in table.columns if not pd.api.types.is_numeric_dtype(table[c])]
+    if bad:
+        column = bad[0]
+        numbers = pd.to_numeric(table[column], errors="coerce")
+        k = int(np.flatnonzero(numbers.isna() & table[column].notna())[0])
+        raise _fail(path, f"column '{column}' line {len(header) + 2 + k} has "
+                          f"'{table[column].iloc[k]}'; expected a number")  # fmt: skip
+    ds = xr.Dataset(
+        {c: ("time", table[c].to_numpy(dtype=np.float64)) for c in table.columns},
+        coords={"time": times.to_numpy(dtype="datetime64[ns]")},
+    )
+    for column, unit in units.items():
+        if column in ds:
+            ds[column].attrs["units"] = unit
+    return ds, units, positions
+
+
+def read_nora3(path, *, chunks=None) -> xr.Dataset:
+    """Read a NORA3 point series (CSV or NetCDF, as ``metocean-api`` writes them).
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.csv`` with a ``time`` column and :data:`VARIABLE_MAP_NORA3` columns after ``#``
+        header lines, or the NetCDF that ``metocean-api`` saves (``wind_speed`` and
+        ``wind_direction`` on a ``height`` dimension, of which 10 m is used).
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset` for NetCDF files.
+
+    Returns
+    -------
+    xarray.Dataset
+        A point series (dims ``time`` only) of waves and wind; the wave point's position, when
+        the file gives it, in the attributes ``point_longitude`` and ``point_latitude``.
+
+    Notes
+    -----
+    NORA3 wave directions (``thq``, ``thq_sea``, ``thq_swell``) are *going-to*; they are
+    turned into coming-from as θ_from = (θ_to + 180°) mod 360°. Wind directions are already
+    coming-from. The old CSV header carries no units; NORA3's documented units (m, s, degree,
+    m/s) are then assumed and recorded; the newer header's units are checked.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"metocean file '{path}': no such file")
+    notes: list[str] = []
+    attrs = {}
+    if path.suffix.lower() in (".csv", ".txt"):
+        ds, units, positions = _read_nora3_csv(path)
+        if not units:
+            notes.append("CSV header has no units: NORA3 documented units (m, s, degree, m/s)")
+            for var in ds.data_vars:
+                if var in VARIABLE_MAP_NORA3:
+                    ds[var].attrs["units"] = _unit_of(VARIABLE_MAP_NORA3[var])
+        wave = next((v for k, v in positions.items() if "wave" in k.lower()), None)
+        position = wave or next(iter(positions.values()), None)
+    else:
+        ds = _open_netcdf(path, chunks=chunks)
+        position = None
+        if "longitude" in ds.variables and ds["longitude"].ndim == 0:
+            position = (float(ds["longitude"]), float(ds["latitude"]))
+        ds = ds.drop_vars([v for v in ("longitude", "latitude") if v in ds.variables])
+        for name in ("wind_speed", "wind_direction"):
+            if name in ds.data_vars and "height" in ds[name].dims:
+                heights = np.asarray(ds["height"].values, dtype=float)
+                if not np.any(np.isclose(heights, 10.0)):
+                    raise _fail(path, f"'{name}' has heights {heights.tolist()} m; expected 10 m")
+                level = ds[name].isel(height=int(np.argmin(np.abs(heights - 10.0))), drop=True)
+                ds[f"{name}_10m"] = level
+        ds = ds.drop_vars(
+            [v for v in ("wind_speed", "wind_direction") if v in ds.data_vars], errors="ignore"
+        )
+        ds = ds.drop_dims([d for d in ("height",) if d in ds.dims])
+    ds = _standardise_coords(ds, path)
+    if any(dim in ds.dims for dim in _SPATIAL):
+        raise _fail(path, f"has dims {tuple(ds.dims)}; expected a NORA3 point series on 'time'")
+    if position is not None:
+        lon = position[0] if -180.0 <= position[0] < 180.0 else (position[0] + 180) % 360 - 180
+        attrs = {"point_longitude": lon, "point_latitude": position[1]}
+    raw, names = _collect(ds, VARIABLE_MAP_NORA3, path, notes, _units_for(VARIABLE_MAP_NORA3))
+    for key in [k for k in raw if k.startswith("dirto")]:
+        raw[key.replace("dirto", "dir")] = (raw.pop(key) + 180.0) % 360.0
+        names[key.replace("dirto", "dir")] = names.pop(key)
+        notes.append(f"{names[key.replace('dirto', 'dir')]}: going-to turned into coming-from")
+    out = _assemble_waves(raw, names, path, notes)
+    out.update(_wind_and_currents(raw, names, path))
+    return _finish_reader(out, ds, path, "nora3", notes, attrs)
+
+
+def read_owm_panel(path, *, chunks=None) -> xr.Dataset:
+    """Read a file of the project's own schema (``owm_panel_schema = "metocean/1"``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        NetCDF written by :func:`write_metocean`.
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset`.
+
+    Returns
+    -------
+    xarray.Dataset
+        The standard metocean dataset as stored, checked: every standard variable present with
+        its canonical unit, coordinates as the conventions require.
+    """
+    ds = _open_netcdf(path, chunks=chunks)
+    found = ds.attrs.get("owm_panel_schema")
+    if found != SCHEMA:
+        raise _fail(path, f"global attribute owm_panel_schema is {found!r}; expected '{SCHEMA}'")
+    ds = _standardise_coords(ds, path)
+    missing = [v for v in STANDARD_VARIABLES if v not in ds.data_vars]
+    if missing:
+        raise _fail(path, f"has no variable '{missing[0]}'; expected all of "
+                          f"{', '.join(STANDARD_VARIABLES)}")  # fmt: skip
+    for var in STANDARD_VARIABLES:
+        expected = _canonical_unit(var)
+        if ds[var].attrs.get("units") != expected:
+            raise _fail(path, f"variable '{var}' has units '{ds[var].attrs.get('units')}'; "
+                              f"expected '{expected}'")  # fmt: skip
+        allowed = {"time", "member", *_SPATIAL}
+        if not set(ds[var].dims) <= allowed:
+            raise _fail(path, f"variable '{var}' has dims {ds[var].dims}; expected a subset "
+                              "of (member, time, latitude, longitude)")  # fmt: skip
+    ds = ds[list(STANDARD_VARIABLES)]
+    keep = [d for d in ("member", "time", *_SPATIAL) if d in ds.dims]
+    ds = ds.transpose(*keep)
+    # earlier provenance (sources, conversions) stays; this file is now the source
+    ds.attrs["source_format"] = "owm_panel"
+    ds.attrs["source_file"] = str(Path(path).resolve())
+    return set_attributes(ds)
+
+
+#: Format name → reader. Each reader takes ``(path, *, chunks=None)``.
+READERS: dict[str, Callable[..., xr.Dataset]] = {
+    "owm_panel": read_owm_panel,
+    "cmems": read_cmems,
+    "era5": read_era5,
+    "nora3": read_nora3,
+}
+READER_MAPS = {
+    "owm_panel": dict.fromkeys(STANDARD_VARIABLES),
+    "cmems": VARIABLE_MAP_CMEMS,
+    "era5": VARIABLE_MAP_ERA5,
+    "nora3": VARIABLE_MAP_NORA3,
+}
+
+
+def _detect_format(path) -> str:
+    """Format of a metocean file from its suffix, schema attribute and variable names."""
+    path = Path(path)
+    if path.suffix.lower() in (".csv", ".txt"):
+        return "nora3"
+    with _open_netcdf(path) as ds:
+        if "owm_panel_schema" in ds.attrs:
+            return "owm_panel"
+        names = set(ds.variables)
+        if "wind_speed" in names and "height" in ds.dims:
+            return "nora3"
+        for fmt in ("cmems", "era5", "nora3"):
+            if names & set(READER_MAPS[fmt]):
+                return fmt
+    raise _fail(path, f"has none of the known variables (variables {sorted(names)[:8]}); "
+                      f"expected CMEMS, ERA5, NORA3 or owm_panel names")  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# merging
+
+
+def _components(ds: xr.Dataset) -> xr.Dataset:
+    """Directions as unit vectors (``*__sin``, ``*__cos``) and currents as u/v, so that linear
+    interpolation never averages 350° and 10° into 180°."""
+    out = ds.copy()
+    for var in _DIRECTIONS:
+        if var in out:
+            rad = np.radians(out[var])
+            out[f"{var}__sin"], out[f"{var}__cos"] = np.sin(rad), np.cos(rad)
+            out = out.drop_vars(var)
+    if "current_speed" in out:
+        rad = np.radians(out["current_dir"])
+        out["current__u"] = out["current_speed"] * np.sin(rad)
+        out["current__v"] = out["current_speed"] * np.cos(rad)
+        out = out.drop_vars(["current_speed", "current_dir"])
+    return out
+
+
+def _from_components(ds: xr.Dataset) -> xr.Dataset:
+    out = ds.copy()
+    for var in _DIRECTIONS:
+        if f"{var}__sin" in out:
+            out[var] = np.degrees(np.arctan2(out[f"{var}__sin"], out[f"{var}__cos"])) % 360.0
+            out = out.drop_vars([f"{var}__sin", f"{var}__cos"])
+    if "current__u" in out:
+        out["current_speed"] = np.hypot(out["current__u"], out["current__v"])
+        out["current_dir"] = _going_to(out["current__u"], out["current__v"])
+        out = out.drop_vars(["current__u", "current__v"])
+    return out
+
+
+def _renormalised(pairs) -> xr.DataArray:
+    """Σ wᵢ·xᵢ / Σ wᵢ over the terms whose x is not NaN; NaN where none is."""
+    num = sum(w * x.fillna(0.0) for w, x in pairs)
+    den = sum(w * x.notnull() for w, x in pairs)
+    return (num / den.where(den > 0)).where(den > 0)
+
+
+def _interp_time(ds: xr.Dataset, target: np.ndarray) -> xr.Dataset:
+    """Linear interpolation in time onto ``target`` (inside the range of ``ds.time``)."""
+    source = ds["time"].values.astype("datetime64[ns]").astype(np.int64)
+    points = target.astype("datetime64[ns]").astype(np.int64)
+    if source.size == points.size and np.array_equal(source, points):
+        return ds
+    i0, w = _axis_weights(source, points)
+    i1 = np.minimum(i0 + 1, source.size - 1)
+    weight = xr.DataArray(w, dims="time")
+    comp = _components(ds)
+    lo = comp.isel(time=xr.DataArray(i0, dims="time")).drop_vars("time")
+    hi = comp.isel(time=xr.DataArray(i1, dims="time")).drop_vars("time")
+    out = xr.Dataset(
+        {v: _renormalised([(1.0 - weight, lo[v]), (weight, hi[v])]) for v in comp.data_vars}
+    ).assign_coords(time=target)
+    return _from_components(out)
+
+
+def _regrid(ds: xr.Dataset, latitude: np.ndarray, longitude: np.ndarray) -> xr.Dataset:
+    """Bilinear regridding onto (latitude, longitude), NaN corners renormalised, NaN outside
+    the source grid."""
+    src_lat, src_lon = ds["latitude"].values, ds["longitude"].values
+    if np.array_equal(src_lat, latitude) and np.array_equal(src_lon, longitude):
+        return ds
+    comp = _components(ds)
+    axes = []
+    for name, src, dst in (("latitude", src_lat, latitude), ("longitude", src_lon, longitude)):
+        inside = (dst >= src[0]) & (dst <= src[-1])
+        i0, w = _axis_weights(src, np.clip(dst, src[0], src[-1]))
+        i1 = np.minimum(i0 + 1, src.size - 1)
+        mask = xr.DataArray(inside, dims=name)
+        axes.append((name, i0, i1, xr.DataArray(w, dims=name).where(mask)))
+    (la, j0, j1, wy), (lo, i0, i1, wx) = axes
+    pairs = []
+    for jj, fy in ((j0, 1.0 - wy), (j1, wy)):
+        for ii, fx in ((i0, 1.0 - wx), (i1, wx)):
+            corner = comp.isel({la: xr.DataArray(jj, dims=la), lo: xr.DataArray(ii, dims=lo)})
+            pairs.append((fy * fx, corner.drop_vars([la, lo])))
+    out = xr.Dataset(
+        {v: _renormalised([(w, c[v]) for w, c in pairs]) for v in comp.data_vars}
+    ).assign_coords(latitude=latitude, longitude=longitude)
+    return _from_components(out)
+
+
+def _valid_times(group: xr.Dataset, name: str) -> dict[str, np.ndarray]:
+    """Per primary variable of the group, a boolean per time stamp: it has a value somewhere."""
+    out = {}
+    for var in _PRIMARY[name]:
+        other = [d for d in group[var].dims if d != "time"]
+        valid = group[var].notnull().any(dim=other) if other else group[var].notnull()
+        out[var] = np.asarray(valid.values, dtype=bool)
+    return out
+
+
+def _concat_group(parts: list[tuple[Path, xr.Dataset]], name: str):
+    """Concatenate in time the files that supply one group; return it and the file per time."""
+    parts = sorted(parts, key=lambda p: p[1]["time"].values[0])
+    for (pa, a), (pb, b) in itertools.pairwise(parts):
+        if b["time"].values[0] <= a["time"].values[-1]:
+            raise DataFileError(
+                f"metocean files '{_name(pa)}' and '{_name(pb)}' both give {name} at "
+                f"{_timestamp(b['time'].values[0])}; expected one source per group and time"
+            )
+        for dim in (*_SPATIAL, "member"):
+            same = (dim in a.dims) == (dim in b.dims) and (
+                dim not in a.dims or np.array_equal(a[dim].values, b[dim].values)
+            )
+            if not same:
+                raise DataFileError(
+                    f"metocean files '{_name(pa)}' and '{_name(pb)}' give {name} on different "
+                    f"'{dim}' coordinates; expected the same grid to join them in time"
+                )
+    files = np.concatenate([np.full(p[1].sizes["time"], i) for i, p in enumerate(parts)])
+    data = parts[0][1] if len(parts) == 1 else xr.concat([p[1] for p in parts], dim="time")
+    return data, files, [p[0] for p in parts]
+
+
+def _check_gaps(times, valid, files, paths, variable: str, max_gap: pd.Timedelta) -> None:
+    """Raise naming file(s), variable and the first interval between valid records that is
+    longer than ``max_gap``."""
+    good = np.flatnonzero(valid)
+    if good.size == 0:
+        raise DataFileError(f"metocean file '{_name(paths[files[0]])}': variable "
+                            f"'{variable}' has no valid value; expected data")  # fmt: skip
+    t = times[good].astype("datetime64[ns]")
+    step = np.diff(t)
+    bad = np.flatnonzero(step > np.timedelta64(max_gap.value, "ns"))
+    if bad.size:
+        k = int(bad[0])
+        fa, fb = paths[files[good[k]]], paths[files[good[k + 1]]]
+        where = f"'{_name(fa)}'" if fa == fb else f"'{_name(fa)}' → '{_name(fb)}'"
+        gap = pd.Timedelta(step[k])
+        raise DataFileError(
+            f"metocean file {where}: variable '{variable}' has a gap of {gap} from "
+            f"{_timestamp(t[k])} to {_timestamp(t[k + 1])}; expected at most max_gap = {max_gap}"
+        )
+
+
+def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_GAP, fill=None,
+                  chunks=None) -> xr.Dataset:  # fmt: skip
+    """Open one or several metocean files as one standard metocean dataset.
+
+    Parameters
+    ----------
+    paths : str, path-like or sequence of them
+        Metocean files: CMEMS, ERA5, NORA3 (CSV or NetCDF) or the project's own schema.
+    format : {"auto", "owm_panel", "cmems", "era5", "nora3"}, default "auto"
+        Format of every file; ``"auto"`` detects each file's format from its suffix, its
+        ``owm_panel_schema`` attribute and its variable names.
+    time_step : str or pandas.Timedelta, optional
+        Step of a regular output time axis. By default the wave source's own time stamps are
+        kept.
+    max_gap : str or pandas.Timedelta, default 6 h
+        Longest interval between two valid records of any source that is bridged by linear
+        interpolation; a longer one is an error naming file, variable and gap.
+    fill : mapping of str to float, optional
+        Constant values for variables no file provides, e.g. ``{"water_level": 0.0,
+        "current_speed": 0.0}`` (a zero current or wind speed also sets its direction to 0°).
+        Without it a missing group is an error: no data never becomes a number silently.
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset` (dask) for files too big for memory.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``hs_sea, tp_sea, dir_sea, hs_swell, tp_swell, dir_swell, wind_speed, wind_dir,
+        water_level, current_speed, current_dir`` on ``time`` and (``latitude``, ``longitude``)
+        ascending, or ``time`` only for a point series; units and CF attributes from the
+        nomenclature; attributes ``sources``, ``merge_rule``, ``conversions``, ``filled``,
+        ``time_coverage_start`` and ``time_coverage_end``.
+
+    Notes
+    -----
+    Merge rule (one rule, always the same):
+
+    1. Every file supplies whole variable groups (:data:`GROUPS`: waves, wind, water level,
+       currents). Several files supplying the same group are joined in time (monthly files);
+       they must not overlap in time and must share their grid. Two different products giving
+       the same group over the same period are an error: pass the one you want.
+    2. A time stamp where a group's primary variable (Hs, wind speed, water level, current
+       speed) is NaN everywhere is a missing record. Intervals between valid records longer
+       than ``max_gap`` are an error; shorter ones are bridged linearly.
+    3. The time axis is the wave source's time stamps (or a regular axis of ``time_step``),
+       limited to the period every group covers. Every group is interpolated onto it linearly
+       in time, directions as unit vectors, currents as u/v components.
+    4. Space: the wave grid is the output grid. Other grids are regridded onto it bilinearly
+       (NaN corners renormalised, NaN outside their coverage); point series apply uniformly.
+       If the waves are a point series with a known position (NORA3), gridded sources are
+       interpolated at that position.
+    5. Land cells stay NaN; a calm partition (Hs = 0) may have NaN period and direction.
+    """
+    if isinstance(paths, str | os.PathLike):
+        paths = [paths]
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise InputError("open_metocean: no file given; expected one path or a list of paths")
+    if format != "auto" and format not in READERS:
+        raise InputError(f"metocean format {format!r}; expected 'auto' or one of "
+                         f"{', '.join(READERS)}")  # fmt: skip
+    max_gap = _as_timedelta(max_gap, "max_gap")
+    step = None if time_step is None else _as_timedelta(time_step, "time_step")
+    fill = dict(fill or {})
+    unknown = [k for k in fill if k not in STANDARD_VARIABLES]
+    if unknown:
+        raise InputError(f"fill variable '{unknown[0]}'; expected one of "
+                         f"{', '.join(STANDARD_VARIABLES)}")  # fmt: skip
+
+    opened = []
+    for path in paths:
+        fmt = _detect_format(path) if format == "auto" else format
+        opened.append((path, READERS[fmt](path, chunks=chunks)))
+
+    groups = {}
+    for name, variables in GROUPS.items():
+        parts = [(p, d[list(variables)].assign_attrs(d.attrs)) for p, d in opened
+                 if all(v in d for v in variables)]  # fmt: skip
+        if not parts:
+            continue
+        data, files, part_paths = _concat_group(parts, name)
+        per_variable = _valid_times(data, name)
+        for variable, valid in per_variable.items():
+            _check_gaps(data["time"].values, valid, files, part_paths, variable, max_gap)
+        valid = np.logical_and.reduce(list(per_variable.values()))
+        groups[name] = (data.isel(time=np.flatnonzero(valid)), data, part_paths)
+    if "waves" not in groups:
+        raise DataFileError(
+            f"metocean files {', '.join(_name(p) for p in paths)}: none gives wave heights; "
+            "expected a wave source (CMEMS VHM0*, ERA5 swh/shww, NORA3 hs*)"
+        )
+
+    start = max(g[0]["time"].values[0] for g in groups.values())
+    end = min(g[0]["time"].values[-1] for g in groups.values())
+    if start > end:
+        ranges = "; ".join(
+            f"{k} {_timestamp(g[0]['time'].values[0])}–{_timestamp(g[0]['time'].values[-1])}"
+            for k, g in groups.items()
+        )
+        raise DataFileError(f"metocean files {', '.join(_name(p) for p in paths)} share no "
+                            f"period ({ranges}); expected overlapping times")  # fmt: skip
+    if step is None:
+        wave_times = groups["waves"][1]["time"].values
+        target = wave_times[(wave_times >= start) & (wave_times <= end)]
+    else:
+        target = pd.date_range(pd.Timestamp(start), pd.Timestamp(end),
+                               freq=step).to_numpy("datetime64[ns]")  # fmt: skip
+
+    waves = groups["waves"][0]
+    gridded = all(d in waves.dims for d in _SPATIAL)
+    point = None
+    if not gridded:
+        info = groups["waves"][1].attrs
+        if "point_longitude" in info:
+            point = (np.array([info["point_latitude"]]), np.array([info["point_longitude"]]))
+
+    merged = []
+    for name, (data, _, part_paths) in groups.items():
+        part = _interp_time(data, target)
+        has_grid = all(d in part.dims for d in _SPATIAL)
+        if gridded and has_grid:
+            part = _regrid(part, waves["latitude"].values, waves["longitude"].values)
+        elif not gridded and has_grid:
+            if point is None:
+                raise DataFileError(
+                    f"metocean file '{_name(part_paths[0])}' gives {name} on a grid but the "
+                    "wave point series has no position; expected a gridded wave source or a "
+                    "wave file with its position"
+                )
+            part = _regrid(part, *point).isel(latitude=0, longitude=0, drop=True)
+        merged.append(part)
+    try:
+        ds = xr.merge(merged, join="exact", combine_attrs="drop")
+    except ValueError as exc:
+        raise DataFileError(f"metocean files {', '.join(_name(p) for p in paths)} cannot be "
+                            f"aligned ({str(exc).splitlines()[0]})") from None  # fmt: skip
+
+    filled = []
+    for name, variables in GROUPS.items():
+        if name in groups:
+            continue
+        values = dict(fill)
+        for speed, direction in (("wind_speed", "wind_dir"), ("current_speed", "current_dir")):
+            if values.get(speed) == 0.0 and direction not in values:
+                values[direction] = 0.0
+        missing = [v for v in variables if v not in values]
+        if missing:
+            raise DataFileError(
+                f"metocean files {', '.join(_name(p) for p in paths)}: none gives {name} "
+                f"(variable '{missing[0]}'); expected a file with it or fill={{'{missing[0]}': "
+                "value}"
+            )
+        for var in variables:
+            ds[var] = xr.full_like(ds["hs_sea"], float(values[var]))
+            filled.append(f"{var} = {float(values[var])}")
+
+    if gridded:
+        # a point series applies uniformly: broadcast it over the wave grid (numpy views)
+        for var in STANDARD_VARIABLES:
+            ds[var] = ds[var].broadcast_like(ds["hs_sea"])
+        ds = ds.transpose(*[d for d in ("member", "time", *_SPATIAL) if d in ds.dims])
+    ds = ds[list(STANDARD_VARIABLES)]
+    notes = [f"{_name(p)}: {d.attrs['conversions']}" for p, d in opened
+             if d.attrs.get("conversions")]  # fmt: skip
+    ds.attrs = {
+        "title": "owm_panel standard metocean dataset",
+        "sources": "; ".join(
+            f"{k}: " + ", ".join(f"{_name(p)} ({d.attrs['source_format']})"
+                                 for p, d in opened if p in g[2])
+            for k, g in groups.items()
+        ),
+        "merge_rule": (
+            "time axis of the wave source"
+            + ("" if step is None else f" resampled every {step}")
+            + " within the period all sources cover; linear in time (directions as unit vectors,"
+            f" currents as u/v), gaps up to {max_gap} bridged; other grids regridded bilinearly"
+            " onto the wave grid, point series applied uniformly"
+        ),
+        "conversions": " | ".join(notes),
+        "filled": "; ".join(filled),
+        "time_coverage_start": _timestamp(target[0]),
+        "time_coverage_end": _timestamp(target[-1]),
+    }
+    for key in ("point_longitude", "point_latitude"):
+        if not gridded and key in groups["waves"][1].attrs:
+            ds.attrs[key] = groups["waves"][1].attrs[key]
+    return set_attributes(ds)
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+
+
+def _atomic_to_netcdf(ds: xr.Dataset, path, encoding: dict) -> Path:
+    """Write to a temporary file in the target folder, then move it in place."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise DataFileError(f"output file '{path}': folder '{path.parent}' does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _check_standard(ds: xr.Dataset, what: str, variables: Sequence[str]) -> None:
+    missing = [v for v in variables if v not in ds.data_vars]
+    if missing:
+        raise InputError(f"{what}: dataset has no variable '{missing[0]}'; expected "
+                         f"{', '.join(variables)}")  # fmt: skip
+    for dim in _SPATIAL:
+        if dim in ds.dims:
+            values = ds[dim].values
+            if values.size > 1 and not np.all(np.diff(values) > 0):
+                raise InputError(f"{what}: coordinate '{dim}' is not strictly ascending")
+    if "longitude" in ds.dims:
+        lon = ds["longitude"].values
+        if lon.min() < -180.0 or lon.max() >= 180.0:
+            raise InputError(f"{what}: longitude spans {lon.min()}–{lon.max()}; expected "
+                             "values in [-180, 180)")  # fmt: skip
+
+
+def write_metocean(ds: xr.Dataset, path) -> Path:
+    """Write a standard metocean dataset in the project's own schema, atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Standard metocean dataset (as :func:`open_metocean` returns).
+    path : str or path-like
+        Output NetCDF file; replaced atomically (temporary file + :func:`os.replace`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    _check_standard(ds, "write_metocean", STANDARD_VARIABLES)
+    if "time" in ds.dims:
+        _check_times(ds["time"].values, path)
+    out = set_attributes(ds[list(STANDARD_VARIABLES)].astype(np.float64))
+    out.attrs = {**ds.attrs, "owm_panel_schema": SCHEMA}
+    encoding = {v: {"zlib": True, "complevel": 4, "_FillValue": np.nan} for v in out.data_vars}
+    encoding["time"] = {"units": "seconds since 1970-01-01", "dtype": "int64",
+                        "calendar": "proleptic_gregorian"}  # fmt: skip
+    return _atomic_to_netcdf(out, path, encoding)
+
+
+# --------------------------------------------------------------------------------------------
+# bathymetry
+
+_BATHYMETRY_NAMES = ("elevation", "depth", "bathymetry", "z", "DEPTH", "Band1", "altitude")
+
+
+def open_bathymetry(path, *, chunks=None) -> xr.Dataset:
+    """Open a bathymetry grid (GEBCO/EMODnet-style NetCDF or the project's own schema).
+
+    Parameters
+    ----------
+    path : str or path-like
+        NetCDF with ``elevation`` (negative below sea level, GEBCO/EMODnet), or a depth variable
+        (``depth``, ``bathymetry``, ``z``, …) positive down, on ``lat``/``lon`` or
+        ``latitude``/``longitude``. The sign is read from the attribute ``positive``
+        (``"up"``/``"down"``) when present, otherwise from the name (``elevation``, ``z``,
+        ``altitude``, ``Band1``: up; ``depth``, ``bathymetry``: down).
+    chunks : dict, optional
+        Passed to :func:`xarray.open_dataset`.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``elevation`` [m] (negative below mean sea level) on (``latitude``, ``longitude``),
+        both ascending, longitude in [−180, 180); attributes ``source_file`` and
+        ``sign_convention``.
+    """
+    path = Path(path)
+    ds = _open_netcdf(path, chunks=chunks)
+    schema = ds.attrs.get("owm_panel_schema")
+    if schema is not None and schema != BATHYMETRY_SCHEMA:
+        raise DataFileError(f"bathymetry file '{path.name}': owm_panel_schema is {schema!r}; "
+                            f"expected '{BATHYMETRY_SCHEMA}'")  # fmt: skip
+    renames = {o: n for o, n in (("lat", "latitude"), ("lon", "longitude"), ("y", "latitude"),
+                                 ("x", "longitude"))
+               if o in ds.variables and n not in ds.variables}  # fmt: skip
+    ds = ds.rename(renames)
+    name = next((n for n in _BATHYMETRY_NAMES if n in ds.data_vars), None)
+    if name is None:
+        raise DataFileError(f"bathymetry file '{path.name}': has no variable "
+                            f"{', '.join(_BATHYMETRY_NAMES)} (variables {list(ds.data_vars)}); "
+                            "expected one of them")  # fmt: skip
+    da = ds[name]
+    if set(da.dims) != set(_SPATIAL):
+        raise DataFileError(f"bathymetry file '{path.name}': variable '{name}' has dims "
+                            f"{da.dims}; expected (latitude, longitude)")  # fmt: skip
+    positive = str(da.attrs.get("positive", "")).strip().lower()
+    if positive not in ("", "up", "down"):
+        raise DataFileError(f"bathymetry file '{path.name}': variable '{name}' has positive = "
+                            f"'{positive}'; expected 'up' or 'down'")  # fmt: skip
+    if not positive:
+        positive = "down" if name in ("depth", "bathymetry", "DEPTH") else "up"
+    values = _convert_units(da, "m", path=path, variable=name, notes=[])
+    elevation = values if positive == "up" else -values
+    out = xr.Dataset({"elevation": elevation.transpose(*_SPATIAL)})
+    for dim in _SPATIAL:
+        coord = np.asarray(ds[dim].values, dtype=np.float64)
+        if dim == "longitude" and (coord.max() >= 180.0 or coord.min() < -180.0):
+            coord = ((coord + 180.0) % 360.0) - 180.0
+        out = out.assign_coords({dim: coord})
+        if coord.size > 1 and not np.all(np.diff(coord) > 0):
+            out = out.sortby(dim)
+        coord = out[dim].values
+        if coord.size < 2 or not np.all(np.diff(coord) > 0):
+            raise DataFileError(f"bathymetry file '{path.name}': '{dim}' has {coord.size} "
+                                "values or duplicates; expected at least 2 unique values")
+    out.attrs = {
+        "source_file": str(path.resolve()),
+        "sign_convention": f"'{name}' read as positive {positive}",
+        **{k: v for k, v in ds.attrs.items() if k in ("title", "synthetic", "provenance",
+                                                       "history", "source")},
+    }  # fmt: skip
+    return set_attributes(out)
+
+
+def write_bathymetry(ds: xr.Dataset, path) -> Path:
+    """Write a bathymetry dataset in the project's own schema (``bathymetry/1``), atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        ``elevation`` [m] on (``latitude``, ``longitude``), both ascending.
+    path : str or path-like
+        Output NetCDF file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    _check_standard(ds, "write_bathymetry", ("elevation",))
+    if set(ds["elevation"].dims) != set(_SPATIAL):
+        raise InputError(f"write_bathymetry: 'elevation' has dims {ds['elevation'].dims}; "
+                         "expected (latitude, longitude)")  # fmt: skip
+    out = set_attributes(ds[["elevation"]].transpose(*_SPATIAL).astype(np.float64))
+    out["elevation"].attrs["positive"] = "up"
+    out.attrs = {**ds.attrs, "owm_panel_schema": BATHYMETRY_SCHEMA}
+    encoding = {"elevation": {"zlib": True, "complevel": 4, "_FillValue": np.nan}}
+    return _atomic_to_netcdf(out, path, encoding)
+
+
+# --------------------------------------------------------------------------------------------
+# sampling
+
+
+def _axis_weights(coord: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower bracketing index i and weight w ∈ [0, 1] of ``x`` on an ascending ``coord``.
+
+    x = (1 − w)·coord[i] + w·coord[i + 1]; a point on the last node gets i = n − 2, w = 1.
+    Uniform axes use arithmetic (then one correction step), others :func:`numpy.searchsorted`.
+    ``x`` must lie in [coord[0], coord[−1]]. A single-node axis gives i = 0, w = 0.
+    """
+    n = coord.size
+    if n == 1:
+        return np.zeros(x.shape, dtype=np.intp), np.zeros(x.shape)
+    integer = np.issubdtype(coord.dtype, np.integer)
+    diff = np.diff(coord)
+    uniform = np.all(diff == diff[0]) if integer else np.allclose(diff, diff[0], rtol=1e-9,
+                                                                  atol=0.0)  # fmt: skip
+    if uniform:
+        if integer:
+            i = (x - coord[0]) // diff[0]
+        else:
+            i = np.floor((x - coord[0]) / diff[0])
+        i = np.clip(i, 0, n - 2).astype(np.intp)
+        if not integer:
+            # rounding of the division may put a node one cell off; compare with the nodes
+            i -= (x < coord[i]) & (i > 0)
+            i += (x >= coord[np.minimum(i + 1, n - 1)]) & (i < n - 2)
+    else:
+        i = np.clip(np.searchsorted(coord, x, side="right") - 1, 0, n - 2)
+    lo = coord[i]
+    span = coord[i + 1] - lo
+    if integer:
+        w = (x - lo).astype(np.float64) / span.astype(np.float64)
+    else:
+        w = (x - lo) / span
+    return i, w
+
+
+def _utc_naive(index: pd.DatetimeIndex) -> pd.DatetimeIndex:
+    return index if index.tz is None else index.tz_convert("UTC").tz_localize(None)
+
+
+def _time_ns(values, what: str) -> np.ndarray:
+    """Point times as int64 nanoseconds since 1970 (UTC)."""
+    if isinstance(values, xr.DataArray):
+        values = values.values
+    if isinstance(values, np.ndarray) and values.dtype.kind == "M":
+        out = values.astype("datetime64[ns]").ravel()
+    else:
+        try:
+            index = _utc_naive(pd.DatetimeIndex(np.atleast_1d(values)))
+        except (TypeError, ValueError):
+            raise InputError(f"{what}: cannot be read as times; expected datetime64 values") \
+                from None
+        out = index.to_numpy(dtype="datetime64[ns]")
+    if np.isnat(out).any():
+        k = int(np.flatnonzero(np.isnat(out))[0])
+        raise InputError(f"{what}: point {k} has no time (NaT); expected valid times")
+    return out.astype(np.int64)
+
+
+def _float_points(values, what: str, n: int) -> np.ndarray:
+    out = np.asarray(values, dtype=np.float64).ravel()
+    if out.size != n:
+        raise InputError(f"{what}: {out.size} values; expected {n} (one per point)")
+    if not np.isfinite(out).all():
+        k = int(np.flatnonzero(~np.isfinite(out))[0])
+        raise InputError(f"{what}: point {k} is {out[k]}; expected a finite value")
+    return out
+
+
+def _describe_coverage(cov: Mapping) -> str:
+    parts = []
+    if "time" in cov:
+        parts.append(f"time {_timestamp(cov['time'][0])} – {_timestamp(cov['time'][1])}")
+    if "longitude" in cov:
+        parts.append(f"lon {cov['longitude'][0]:.4f} – {cov['longitude'][1]:.4f}")
+    if "latitude" in cov:
+        parts.append(f"lat {cov['latitude'][0]:.4f} – {cov['latitude'][1]:.4f}")
+    return ", ".join(parts)
+
+
+def coverage(ds: xr.Dataset) -> dict:
+    """Coverage of a metocean or bathymetry dataset.
+
+    Returns
+    -------
+    dict
+        ``{"time": (first, last)}`` as numpy datetime64 and ``{"longitude": (min, max),
+        "latitude": (min, max)}`` [°] for the dims the dataset has.
+    """
+    out = {}
+    if "time" in ds.dims:
+        out["time"] = (ds["time"].values[0], ds["time"].values[-1])
+    for dim in ("longitude", "latitude"):
+        if dim in ds.dims:
+            out[dim] = (float(ds[dim].values[0]), float(ds[dim].values[-1]))
+    return out
+
+
+def _check_inside(label: str, cov: Mapping, time=None, lon=None, lat=None) -> None:
+    """Raise :class:`CoverageError` naming the first point outside ``cov``."""
+    outside = None
+    for key, values in (("time", time), ("longitude", lon), ("latitude", lat)):
+        if values is None or key not in cov:
+            continue
+        lo, hi = cov[key]
+        if key == "time":
+            lo, hi = (np.datetime64(v, "ns").astype(np.int64) for v in (lo, hi))
+        bad = (values < lo) | (values > hi)
+        outside = bad if outside is None else (outside | bad)
+    if outside is None or not outside.any():
+        return
+    k = int(np.flatnonzero(outside)[0])
+    where = []
+    if time is not None:
+        where.append(f"time {_timestamp(np.datetime64(int(time[k]), 'ns'))}")
+    if lon is not None:
+        where.append(f"lon {lon[k]:.5f}")
+    if lat is not None:
+        where.append(f"lat {lat[k]:.5f}")
+    raise CoverageError(f"point {k} ({', '.join(where)}) is outside the {label} coverage "
+                        f"({_describe_coverage(cov)}); {int(outside.sum())} of {outside.size} "
+                        "points are outside")  # fmt: skip
+
+
+def _label(ds: xr.Dataset, what: str) -> str:
+    if ds.attrs.get("source_file"):
+        return f"{what} data ({Path(ds.attrs['source_file']).name})"
+    if ds.attrs.get("sources"):
+        return f"{what} data ({ds.attrs['sources']})"
+    return f"{what} data"
+
+
+def _stack_layers(slab: xr.Dataset, names: Sequence[str], lead: Sequence[str], *,
+                  dtype=np.float64) -> tuple[np.ndarray, list[str]]:  # fmt: skip
+    """(n_cells, n_layers) array of the slab's interpolation layers, and the layer names.
+
+    Directions become (sin, cos) layers and currents (u, v) layers here, on the slab only;
+    variables lacking a dimension (a point series merged by hand) are broadcast; a member
+    dimension multiplies the layers (layer = variable × member)."""
+    arrays = dict(zip(slab.data_vars, xr.broadcast(*slab.data_vars.values()), strict=True))
+    columns: list[tuple[str, np.ndarray]] = []
+    for name in names:
+        da = arrays[name]
+        extra = [d for d in da.dims if d not in lead]
+        arr = np.asarray(da.transpose(*lead, *extra).values, dtype=np.float64)
+        columns.append((name, arr.reshape(-1, int(np.prod(arr.shape[len(lead):], dtype=int)))))
+    per = columns[0][1].shape[1]
+    layer_names = _component_names(names)
+    values = dict(columns)
+    layers = {}
+    for name in names:
+        if name in _DIRECTIONS:
+            rad = np.radians(values[name])
+            layers[f"{name}__sin"], layers[f"{name}__cos"] = np.sin(rad), np.cos(rad)
+        elif name == "current_speed":
+            rad = np.radians(values["current_dir"])
+            layers["current__u"] = values["current_speed"] * np.sin(rad)
+            layers["current__v"] = values["current_speed"] * np.cos(rad)
+        elif name != "current_dir":
+            layers[name] = values[name]
+    # one pass writing the row-major stack; member layers stay adjacent per variable
+    stack = np.stack([layers[k] for k in layer_names], axis=1).astype(dtype, copy=False)
+    stack = stack.reshape(stack.shape[0], len(layer_names) * per)
+    return stack, layer_names
+
+
+def _component_names(names: Sequence[str]) -> list[str]:
+    """Names of the interpolated layers of ``names`` (as :func:`_components` makes them)."""
+    out = []
+    for name in names:
+        if name in _DIRECTIONS:
+            out += [f"{name}__sin", f"{name}__cos"]
+        elif name in ("current_speed", "current_dir"):
+            out += [c for c in ("current__u", "current__v") if c not in out]
+        else:
+            out.append(name)
+    return out
+
+
+def _multilinear(stack, shape, index, weight, *, block=1 << 14) -> np.ndarray:
+    """Interpolate every layer of ``stack`` at the points given per axis by (index, weight).
+
+    ``stack`` is the (n_cells, n_layers) C-ordered grid of ``shape`` (one entry per axis);
+    each point reads its 2ᵈ corner cells through one strided view, so one gather fetches all
+    layers of all corners. Corners whose value is NaN are dropped and the weights of the
+    others renormalised; a point with no valid corner is NaN.
+    """
+    n_axes = len(shape)
+    n_layers = stack.shape[1]
+    strides = [int(np.prod(shape[a + 1 :])) for a in range(n_axes)]
+    step = [s if shape[a] > 1 else 0 for a, s in enumerate(strides)]  # single-node axis
+    reach = sum(step)
+    n_base = stack.shape[0] - reach
+    item = stack.itemsize
+    corners = as_strided(
+        stack,
+        shape=(n_base, *([2] * n_axes), n_layers),
+        strides=(n_layers * item, *[s * n_layers * item for s in step], item),
+        writeable=False,
+    )
+    # cells whose 2ᵈ stencil holds a NaN somewhere: only their points need renormalising
+    bad = np.isnan(stack).any(axis=1)
+    stencil_bad = bad[:n_base].copy()
+    for offset in {sum(s for s, bit in zip(step, bits, strict=True) if bit)
+                   for bits in np.ndindex(*([2] * n_axes))} - {0}:  # fmt: skip
+        stencil_bad |= bad[offset : offset + n_base]
+    any_bad = bool(stencil_bad.any())
+    n_points = index[0].size
+    out = np.empty((n_points, n_layers))
+    for start in range(0, n_points, block):
+        sl = slice(start, min(start + block, n_points))
+        base = index[0][sl] * strides[0]
+        for a in range(1, n_axes):
+            base = base + index[a][sl] * strides[a]
+        # corner weights, corner c = Σ bitₐ·2^(d−1−a) as in the strided view
+        w = np.ones((base.size, 1))
+        for a in range(n_axes):
+            wa = weight[a][sl][:, None]
+            w = np.stack([w * (1.0 - wa), w * wa], axis=2).reshape(base.size, -1)
+        w = w.astype(stack.dtype, copy=False)
+        values = corners[base].reshape(base.size, -1, n_layers)
+        part = out[sl]
+        part[:] = np.einsum("pc,pck->pk", w, values)
+        rough = np.flatnonzero(stencil_bad[base]) if any_bad else ()
+        if len(rough):
+            v = values[rough]
+            valid = ~np.isnan(v)
+            num = np.einsum("pc,pck->pk", w[rough], np.where(valid, v, 0.0))
+            den = np.einsum("pc,pck->pk", w[rough], valid.astype(np.float64))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                part[rough] = np.where(den > 0, num / den, np.nan)
+    return out
+
+
+_DERIVED = ("hs", "depth")
+# Interpolation layers are gathered in float32: half the memory traffic of the hot path, and a
+# relative rounding of 6e-8, far below the precision of any metocean source (weights and sums
+# stay float64).
+_LAYER_DTYPE = np.float64
+
+
+def sample(metocean: xr.Dataset, points_time, points_lon=None, points_lat=None, *,
+           bathymetry: xr.Dataset | None = None, variables=None) -> dict:  # fmt: skip
+    """Sample the standard metocean dataset (and a bathymetry) at many points at once.
+
+    Parameters
+    ----------
+    metocean : xarray.Dataset
+        Standard metocean dataset (numpy- or dask-backed).
+    points_time : array-like of datetime64
+        Time of each point (UTC; time-zone-aware values are converted to UTC).
+    points_lon, points_lat : array-like of float, optional
+        Position of each point [°E, °N]; required unless ``metocean`` is a point series (then
+        they are only checked against the bathymetry).
+    bathymetry : xarray.Dataset, optional
+        Grid from :func:`open_bathymetry`; adds ``depth`` = still-water depth + water level [m].
+    variables : sequence of str, optional
+        Names to return (standard variables, ``"hs"`` for the total √(Hs_sea² + Hs_swell²),
+        ``"depth"``); default every standard variable (and ``depth`` with a bathymetry).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One float64 array per name, shape ``(n_points,)``, or ``(n_member, n_points)`` for an
+        ensemble. NaN where no corner of the point's cell has data (land): such states are
+        ``unknown``, never feasible.
+
+    Raises
+    ------
+    CoverageError
+        A point outside the data's time or space coverage (names the first such point and the
+        coverage).
+
+    Notes
+    -----
+    Linear in time and space (trilinear on a grid, linear in time for a point series) on a
+    rectilinear grid of any spacing:
+
+    .. math:: x(p) = \\frac{\\sum_c w_c(p)\\, x_c}{\\sum_{c\\,:\\,x_c \\ne \\mathrm{NaN}} w_c(p)}
+
+    with :math:`w_c` the products of the per-axis weights (1 − w, w) of the 2ᵈ corners :math:`c`
+    and NaN corners (land) left out. Directions are interpolated as unit vectors
+    (sin θ, cos θ) and turned back with atan2, currents as (u, v) components. Index and weight
+    arithmetic is done once per axis; only the slab of times and cells the points need is
+    loaded (computed if the dataset is dask-backed).
+    """
+    names = _requested(metocean, variables, bathymetry is not None)
+    times = _time_ns(points_time, "points_time")
+    n = times.size
+    gridded = all(d in metocean.dims for d in _SPATIAL)
+    lon = None if points_lon is None else _float_points(points_lon, "points_lon", n)
+    lat = None if points_lat is None else _float_points(points_lat, "points_lat", n)
+    if gridded and (lon is None or lat is None):
+        raise InputError("sample: the metocean dataset is gridded; expected points_lon and "
+                         "points_lat")  # fmt: skip
+    if bathymetry is not None and (lon is None or lat is None):
+        raise InputError("sample: a bathymetry needs points_lon and points_lat")
+    _check_inside(_label(metocean, "metocean"), coverage(metocean), times,
+                  lon if gridded else None, lat if gridded else None)  # fmt: skip
+    if n == 0:
+        shape = (0,) if "member" not in metocean.dims else (metocean.sizes["member"], 0)
+        return {name: np.empty(shape) for name in names}
+
+    needed = [v for v in STANDARD_VARIABLES if v in names]
+    if "hs" in names:
+        needed += [v for v in ("hs_sea", "hs_swell") if v not in needed]
+    if "depth" in names and "water_level" not in needed:
+        needed.append("water_level")
+    if "current_speed" in needed or "current_dir" in needed:
+        needed += [v for v in ("current_speed", "current_dir") if v not in needed]
+    base = metocean[needed]
+
+    axes = [("time", metocean["time"].values.astype("datetime64[ns]").astype(np.int64), times)]
+    if gridded:
+        axes += [("latitude", metocean["latitude"].values.astype(np.float64), lat),
+                 ("longitude", metocean["longitude"].values.astype(np.float64), lon)]  # fmt: skip
+    index, weight, slab_sel, shape = [], [], {}, []
+    for dim, coord, x in axes:
+        i, w = _axis_weights(coord, x)
+        lo = int(i.min())
+        hi = min(int(i.max()) + 2, coord.size)
+        index.append(i - lo)
+        weight.append(w)
+        slab_sel[dim] = slice(lo, hi)
+        shape.append(hi - lo)
+    slab = base.isel(slab_sel).compute()
+    lead = [d for d, _, _ in axes]
+    member = metocean.sizes.get("member", 1) if "member" in metocean.dims else None
+    stack, comp_names = _stack_layers(slab, needed, lead, dtype=_LAYER_DTYPE)
+    values = _multilinear(stack, shape, index, weight)
+    per = 1 if member is None else member
+    layers = {name: values[:, k * per : (k + 1) * per].T for k, name in enumerate(comp_names)}
+
+    out = {}
+    for var in needed:
+        if var in _DIRECTIONS:
+            out[var] = _bearing(layers[f"{var}__sin"], layers[f"{var}__cos"])
+        elif var == "current_speed":
+            out[var] = np.hypot(layers["current__u"], layers["current__v"])
+        elif var == "current_dir":
+            out[var] = _going_to(layers["current__u"], layers["current__v"])
+        else:
+            out[var] = layers[var]
+    if "hs" in names:
+        out["hs"] = np.hypot(out["hs_sea"], out["hs_swell"])
+    if bathymetry is not None:
+        out["depth"] = still_water_depth(bathymetry, lon, lat) + out["water_level"]
+    # own contiguous arrays, not views into the (points × layers) work buffer
+    return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
+            for name in names}  # fmt: skip
+
+
+def _requested(metocean: xr.Dataset, variables, with_depth: bool) -> list[str]:
+    if variables is None:
+        names = [v for v in STANDARD_VARIABLES if v in metocean.data_vars]
+        return names + (["depth"] if with_depth else [])
+    if isinstance(variables, str):
+        variables = [variables]
+    names = list(dict.fromkeys(variables))
+    for name in names:
+        if name not in STANDARD_VARIABLES and name not in _DERIVED:
+            raise InputError(f"sample: variable '{name}'; expected one of "
+                             f"{', '.join(STANDARD_VARIABLES + _DERIVED)}")  # fmt: skip
+        if name == "depth" and not with_depth:
+            raise InputError("sample: variable 'depth' needs a bathymetry")
+    required = {v for n in names for v in ({"hs": ("hs_sea", "hs_swell"),
+                                           "depth": ("water_level",)}.get(n, (n,)))}  # fmt: skip
+    missing = [v for v in STANDARD_VARIABLES if v in required and v not in metocean.data_vars]
+    if missing:
+        raise InputError(f"sample: the metocean dataset has no variable '{missing[0]}'; "
+                         f"it has {', '.join(metocean.data_vars)}")  # fmt: skip
+    return names
+
+
+def still_water_depth(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:
+    """Still-water depth below mean sea level at many points, −elevation interpolated. [m]
+
+    Parameters
+    ----------
+    bathymetry : xarray.Dataset
+        Grid from :func:`open_bathymetry`.
+    lon, lat : array-like of float
+        Positions [°E, °N].
+
+    Returns
+    -------
+    numpy.ndarray
+        Bilinear still-water depth (positive in water, ≤ 0 on land); NaN where no corner of the
+        cell has data.
+
+    Raises
+    ------
+    CoverageError
+        A point outside the grid.
+    """
+    lon = _float_points(lon, "lon", np.size(lon))
+    lat = _float_points(lat, "lat", lon.size)
+    _check_inside(_label(bathymetry, "bathymetry"), coverage(bathymetry), lon=lon, lat=lat)
+    index, weight, sel, shape = [], [], {}, []
+    for dim, x in (("latitude", lat), ("longitude", lon)):
+        coord = bathymetry[dim].values.astype(np.float64)
+        i, w = _axis_weights(coord, x)
+        lo, hi = int(i.min()), min(int(i.max()) + 2, coord.size)
+        index.append(i - lo)
+        weight.append(w)
+        sel[dim] = slice(lo, hi)
+        shape.append(hi - lo)
+    grid = -np.asarray(bathymetry["elevation"].isel(sel).transpose(*_SPATIAL).values,
+                       dtype=np.float64)  # fmt: skip
+    return _multilinear(grid.reshape(-1, 1), shape, index, weight)[:, 0]
+
+
+def land_crossings(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:
+    """Which points are on land (still-water depth ≤ 0, or no bathymetry data).
+
+    Parameters
+    ----------
+    bathymetry : xarray.Dataset
+        Grid from :func:`open_bathymetry`.
+    lon, lat : array-like of float
+        Positions, e.g. a route densified to the grid spacing [°E, °N].
+
+    Returns
+    -------
+    numpy.ndarray of bool
+        True where the interpolated still-water depth is ≤ 0 or NaN (unknown is not water).
+    """
+    depth = still_water_depth(bathymetry, lon, lat)
+    return ~(depth > 0.0)
+
+
+def check_route_in_grid(dataset: xr.Dataset, lon, lat, *, label: str = "route") -> None:
+    """Raise :class:`CoverageError` if a position lies outside a gridded dataset.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        Standard metocean dataset or bathymetry; a point series covers every position.
+    lon, lat : array-like of float
+        Positions [°E, °N] (route waypoints, site, port).
+    label : str, default "route"
+        Word naming the positions in the message.
+    """
+    if not all(d in dataset.dims for d in _SPATIAL):
+        return
+    lon = _float_points(lon, f"{label} lon", np.size(lon))
+    lat = _float_points(lat, f"{label} lat", lon.size)
+    cov = {k: v for k, v in coverage(dataset).items() if k != "time"}
+    try:
+        _check_inside(_label(dataset, "grid"), cov, lon=lon, lat=lat)
+    except CoverageError as exc:
+        raise CoverageError(f"{label}: {exc}") from None
+
+
+def check_period(dataset: xr.Dataset, start, end, *, label: str = "scenario period") -> None:
+    """Raise :class:`CoverageError` unless [start, end] lies within the dataset's times.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        Standard metocean dataset.
+    start, end : datetime-like
+        First and last time needed (UTC).
+    label : str, default "scenario period"
+        Words naming the period in the message.
+    """
+    first, last = coverage(dataset)["time"]
+    t0, t1 = (_utc_naive(pd.DatetimeIndex([v])).to_numpy("datetime64[ns]")[0]
+              for v in (start, end))  # fmt: skip
+    if t0 < first or t1 > last:
+        raise CoverageError(
+            f"{label} {_timestamp(t0)} – {_timestamp(t1)} is not covered by the "
+            f"{_label(dataset, 'metocean')} ({_timestamp(first)} – {_timestamp(last)})"
+        )

@@ -1,0 +1,480 @@
+"""Scenarios: every input of a planning run, a human-editable TOML file, and ``run``.
+
+A :class:`Scenario` is a ``param.Parameterized`` (no Panel import) holding the data files, the
+vessel, the route, the schedule, the criteria and the engine options, each with its unit and
+allowed range. It loads and saves a TOML file whose sections mirror those groups; relative paths
+in the file are relative to the file's folder. :meth:`Scenario.run` returns :class:`Results`: the
+trips (dims trip × step) with their per-trip evaluation, and the Figure-10 window grid.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import param
+import tomli_w
+import xarray as xr
+
+from . import __version__, engine, metocean, vessel, windows
+from .errors import DataFileError, OwmError, ScenarioError
+from .route import Route
+from .trips import Timeline, evaluate_agents, simulate_trips
+
+__all__ = ["FIELDS", "Results", "Scenario", "load_results"]
+
+#: TOML key → (parameter name, unit shown in messages).
+FIELDS = {
+    "name": ("title", ""),
+    "data.metocean": ("metocean", "path(s)"),
+    "data.bathymetry": ("bathymetry", "path"),
+    "data.vessel": ("vessel", "path"),
+    "route.out": ("route_out", "[[lon °E, lat °N, speed kn], …]"),
+    "route.back": ("route_back", "[[lon °E, lat °N, speed kn], …]"),
+    "route.back_speed_kn": ("back_speed_kn", "kn"),
+    "route.landings": ("landings", "°, ladder orientation"),
+    "schedule.start": ("start", "date"),
+    "schedule.end": ("end", "date"),
+    "schedule.departure_hours": ("departure_hours", "h UTC"),
+    "schedule.working_hours": ("working_hours", "[first, last] h UTC"),
+    "schedule.operation_hours": ("operation_hours", "h"),
+    "schedule.max_time_at_sea_hours": ("max_time_at_sea_hours", "h"),
+    "schedule.time_step_s": ("time_step_s", "s"),
+    "criteria.msi_sail_out": ("msi_sail_out_limit", "%"),
+    "criteria.msi_sail_in": ("msi_sail_in_limit", "%"),
+    "criteria.rung_spacing": ("rung_spacing", "m"),
+    "criteria.rungs": ("rungs", ""),
+    "criteria.require_sail_in": ("require_sail_in", ""),
+    "engine.name": ("engine", ""),
+    "engine.msi_measure": ("msi_measure", ""),
+    "engine.msi_point": ("msi_point", ""),
+    "engine.gamma": ("gamma", ""),
+}
+
+
+class Scenario(param.Parameterized):
+    """Every input of a planning run (see the module docstring and ``FIELDS`` for the file)."""
+
+    title = param.String(default="scenario", doc="Label of the scenario")
+    base_dir = param.String(default=".", doc="Folder relative paths are resolved against",
+                            precedence=-1)  # fmt: skip
+    metocean = param.List(default=[], item_type=str, doc="Metocean file(s), merged on read")
+    bathymetry = param.String(default="", doc="Bathymetry grid file")
+    vessel = param.String(default="", doc="RAO database file of the vessel")
+    route_out = param.List(default=[], doc="Port → site waypoints [lon °E, lat °N, speed kn]")
+    route_back = param.List(default=[], doc="Site → port waypoints; empty: the same track back")
+    back_speed_kn = param.Number(default=21.0, bounds=(0.5, 60.0), allow_None=True,
+                                 doc="Speed over ground back on the same track [kn]")
+    landings = param.List(default=[180.0], item_type=(int, float),
+                          doc="Boat-landing orientations (the direction the ladder faces) [°]")
+    start = param.CalendarDate(default=dt.date(2018, 11, 18), doc="First day [UTC]")
+    end = param.CalendarDate(default=dt.date(2018, 11, 22), doc="Last day (inclusive) [UTC]")
+    departure_hours = param.List(default=[6, 7, 8, 9, 10, 11, 12], item_type=(int, float),
+                                 doc="Departure times from the port [h UTC]")
+    working_hours = param.Range(default=(6.0, 20.0), bounds=(0.0, 24.0),
+                                doc="Hours in which departures and the window grid lie [h UTC]")
+    operation_hours = param.Number(default=6.0, bounds=(0.0, 24.0), doc="Work at the site [h]")
+    max_time_at_sea_hours = param.Number(default=9.0, bounds=(0.5, 24.0),
+                                         doc="Longest allowed trip [h]")
+    time_step_s = param.Number(default=60.0, bounds=(1.0, 3600.0), doc="Time step [s]")
+    msi_sail_out_limit = param.Number(default=25.0, bounds=(0.0, 100.0), inclusive_bounds=(
+        False, True), doc="Sail-out MSI limit [%]")
+    msi_sail_in_limit = param.Number(default=50.0, bounds=(0.0, 100.0), inclusive_bounds=(
+        False, True), doc="Sail-in MSI limit [%]")
+    rung_spacing = param.Number(default=0.20, bounds=(0.05, 1.0), doc="Ladder rung spacing [m]")
+    rungs = param.Integer(default=4, bounds=(2, 20),
+                          doc="Rungs the bow may cover; limit = (rungs − 1) × spacing")
+    require_sail_in = param.Boolean(default=True, doc="The sail-in criterion is required")
+    engine = param.Selector(default="cached", objects=["cached", "direct"], doc="Engine")
+    msi_measure = param.Selector(default="mean_abs", objects=["mean_abs", "rms", "seed"],
+                                 doc="MSI acceleration measure; 'seed' reproduces the paper")
+    msi_point = param.Selector(default="heave", objects=["heave", "seat"],
+                               doc="Where the MSI is evaluated: reference point or seat")
+    gamma = param.Number(default=3.3, bounds=(1.0, 10.0), doc="JONSWAP peak enhancement γ")
+
+    # --- file I/O -----------------------------------------------------------------------
+    @classmethod
+    def from_toml(cls, path):
+        """Read a scenario file; errors name the file, the key, the value and what is expected."""
+        path = Path(path)
+        try:
+            raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScenarioError(f"scenario file '{path}' does not exist") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"scenario file '{path}' is not valid TOML: {exc}") from None
+        return cls.from_dict(raw, base_dir=path.parent, source=str(path))
+
+    @classmethod
+    def from_dict(cls, raw, *, base_dir=".", source="<scenario>"):
+        flat = {}
+
+        def walk(d, prefix):
+            for k, v in d.items():
+                key = f"{prefix}{k}"
+                if isinstance(v, dict):
+                    walk(v, key + ".")
+                else:
+                    flat[key] = v
+
+        walk(raw, "")
+        values = {"base_dir": str(Path(base_dir).resolve())}
+        for key, v in flat.items():
+            if key not in FIELDS:
+                close = [k for k in FIELDS if k.split(".")[-1] == key.split(".")[-1]]
+                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                raise ScenarioError(
+                    f"scenario '{source}': unknown key '{key}'{hint}; expected one of "
+                    f"{', '.join(FIELDS)}"
+                )
+            name, unit = FIELDS[key]
+            if name == "metocean" and isinstance(v, str):
+                v = [v]
+            if name in ("start", "end") and isinstance(v, str):
+                try:
+                    v = dt.date.fromisoformat(v)
+                except ValueError:
+                    raise ScenarioError(
+                        f"scenario '{source}': '{key}' = {v!r}; expected a date YYYY-MM-DD"
+                    ) from None
+            if name == "working_hours" and isinstance(v, list):
+                v = tuple(float(x) for x in v)
+            values[name] = v
+        sc = cls(base_dir=values.pop("base_dir"))
+        keys = {name: key for key, (name, _) in FIELDS.items()}
+        for name, v in values.items():
+            try:
+                setattr(sc, name, v)
+            except (ValueError, TypeError):
+                key = keys[name]
+                raise ScenarioError(
+                    f"scenario '{source}': '{key}' = {v!r}; expected "
+                    f"{_expected(sc.param[name], FIELDS[key][1])}"
+                ) from None
+        sc.validate(source=source)
+        return sc
+
+    def to_dict(self):
+        out: dict = {}
+        for key, (name, _) in FIELDS.items():
+            v = getattr(self, name)
+            if v is None or (isinstance(v, list) and not v and name == "route_back"):
+                continue
+            if isinstance(v, dt.date):
+                v = v.isoformat()
+            if isinstance(v, tuple):
+                v = list(v)
+            node = out
+            *parents, leaf = key.split(".")
+            for p in parents:
+                node = node.setdefault(p, {})
+            node[leaf] = v
+        return out
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.to_dict())
+
+    def save(self, path):
+        """Write the scenario as TOML, atomically."""
+        path = Path(path)
+        _atomic_write_bytes(path, self.to_toml().encode("utf-8"))
+        return path
+
+    # --- validation ---------------------------------------------------------------------
+    def validate(self, *, source="<scenario>"):
+        """Check what ``param`` bounds cannot: routes, schedule, file names."""
+        def fail(key, msg):
+            raise ScenarioError(f"scenario '{source}': '{key}' {msg}")
+
+        if not self.metocean:
+            fail("data.metocean", "is empty; expected at least one metocean file")
+        for key, name in (("data.bathymetry", "bathymetry"), ("data.vessel", "vessel")):
+            if not getattr(self, name):
+                fail(key, "is empty; expected a file path")
+        for key, name in (("route.out", "route_out"), ("route.back", "route_back")):
+            pts = getattr(self, name)
+            for i, p in enumerate(pts):
+                if not (isinstance(p, list | tuple) and len(p) == 3
+                        and all(isinstance(x, int | float) for x in p)):
+                    fail(key, f"point {i} = {p!r}; expected [lon °E, lat °N, speed kn]")
+        if len(self.route_out) < 2:
+            fail("route.out", f"has {len(self.route_out)} point(s); expected at least 2 "
+                              "(port, …, site)")
+        try:
+            self.routes()
+        except OwmError as exc:
+            fail("route", f"is invalid: {exc}")
+        if self.end < self.start:
+            fail("schedule.end", f"= {self.end} is before schedule.start = {self.start}")
+        lo, hi = self.working_hours
+        if not self.departure_hours:
+            fail("schedule.departure_hours", "is empty; expected at least one hour [h UTC]")
+        for h in self.departure_hours:
+            if not (lo <= h <= hi):
+                fail("schedule.departure_hours",
+                     f"contains {h}, outside the working hours {lo:g}–{hi:g} h UTC")
+        out, back = self.routes()
+        total = (out.duration + back.duration) / 3600.0 + self.operation_hours
+        if total > self.max_time_at_sea_hours + 1e-9:
+            fail("schedule.operation_hours",
+                 f"= {self.operation_hours:g} h makes a trip of {total:.2f} h (sail-out "
+                 f"{out.duration / 3600:.2f} h + work + sail-in {back.duration / 3600:.2f} h), "
+                 f"longer than schedule.max_time_at_sea_hours = {self.max_time_at_sea_hours:g} h")
+        for o in self.landings:
+            if not (0.0 <= float(o) < 360.0):
+                fail("route.landings", f"contains {o}; expected orientations in [0, 360) °")
+        if not self.landings:
+            fail("route.landings", "is empty; expected at least one orientation [°]")
+
+    # --- derived inputs -----------------------------------------------------------------
+    def path(self, p) -> Path:
+        q = Path(p)
+        return q if q.is_absolute() else Path(self.base_dir) / q
+
+    def routes(self):
+        out = Route.from_points(self.route_out, name="sail-out")
+        if self.route_back:
+            back = Route.from_points(self.route_back, name="sail-in")
+        else:
+            back = out.reversed(speeds_kn=self.back_speed_kn, name="sail-in")
+        return out, back
+
+    def criteria(self) -> windows.Criteria:
+        return windows.Criteria(
+            msi_sail_out_limit=self.msi_sail_out_limit, msi_sail_in_limit=self.msi_sail_in_limit,
+            rung_spacing=self.rung_spacing, rungs=self.rungs,
+            require_sail_in=self.require_sail_in,
+        )
+
+    def departures(self) -> np.ndarray:
+        days = pd.date_range(self.start, self.end, freq="1D")
+        hours = np.asarray(sorted(self.departure_hours), dtype=float)
+        dep = (days.values[:, None] + (hours * 3600e9).astype("timedelta64[ns]")).ravel()
+        return dep.astype("datetime64[ns]")
+
+    def window_hours(self) -> np.ndarray:
+        lo, hi = self.working_hours
+        return np.arange(np.ceil(lo), np.floor(hi) + 1).astype(int)
+
+    def load_inputs(self):
+        """(metocean, bathymetry, RAO database), opened once per content (cached)."""
+        met = _open_cached(_keys(self.path(p) for p in self.metocean), "metocean")
+        bathy = _open_cached(_keys([self.path(self.bathymetry)]), "bathymetry")
+        rao = _open_cached(_keys([self.path(self.vessel)]), "vessel")
+        return met, bathy, rao
+
+    def make_engine(self, rao, *, progress=None):
+        channels = ("heave", "roll", "pitch", "bow") + (("seat",) if self.msi_point == "seat"
+                                                          else ())  # fmt: skip
+        tables = _tables(rao, channels, (self.msi_point,), float(self.gamma))
+        if self.engine == "direct":
+            return engine.DirectEngine(tables)
+        return engine.CachedEngine(tables, progress=progress)
+
+    # --- run ------------------------------------------------------------------------------
+    def run(self, *, progress=None, window_grid=True) -> Results:
+        """Simulate the plan and return :class:`Results`.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(done, total)`` with the stage counts (shared by the CLI and the app).
+        window_grid : bool
+            Also compute the Figure-10 products (transits departing every working hour).
+        """
+        self.validate(source=self.title)
+        met, bathy, rao = self.load_inputs()
+        out, back = self.routes()
+        metocean.check_period(
+            met, np.datetime64(self.departures()[0]),
+            np.datetime64(self.departures()[-1])
+            + np.timedelta64(int(self.max_time_at_sea_hours * 3600), "s"),
+        )
+        eng = self.make_engine(rao)
+        trips = simulate_trips(
+            met, bathy, eng, route_out=out, route_in=back, departures=self.departures(),
+            operation_s=self.operation_hours * 3600.0, time_step_s=self.time_step_s,
+            landings=tuple(self.landings), measure=self.msi_measure, msi_channel=self.msi_point,
+            scenario_text=self.to_toml(), progress=progress,
+        )
+        evaluated = windows.evaluate_trips(trips, self.criteria())
+        grid = self.window_grid(met, bathy, eng) if window_grid else None
+        return Results(scenario=self, trips=evaluated, grid=grid)
+
+    def window_grid(self, met, bathy, eng):
+        """The seed's Figure 10: per day × working hour, bow heave at the site and the maximum
+        MSI of transits Port→Site and Site→Port departing at that hour."""
+        out, back = self.routes()
+        days = pd.date_range(self.start, self.end, freq="1D")
+        hours = self.window_hours()
+        times = (days.values[:, None] + (hours * 3600e9).astype("timedelta64[ns]")).ravel()
+        times = times.astype("datetime64[ns]")
+        kw = dict(measure=self.msi_measure, msi_channel=self.msi_point)
+        step = self.time_step_s
+
+        def transit(route):
+            tau = np.append(np.arange(0.0, route.duration, step), route.duration)
+            tr = route.track(tau)
+            tl = Timeline(*(a[None, :] for a in (tau, tr.lon, tr.lat, tr.course, tr.speed,
+                                                  np.zeros(tau.size, np.int8))))
+            r = evaluate_agents(met, bathy, eng, times, tl, **kw)
+            return np.where(r["state_unknown"].any(axis=-1), np.nan, r["msi"].max(axis=-1))
+
+        site_lon, site_lat = out.lon[-1], out.lat[-1]
+        bow = []
+        for o in self.landings:
+            tl = Timeline(*(np.array([[v]]) for v in (0.0, site_lon, site_lat,
+                                                       (float(o) + 180.0) % 360.0, 0.0, 1)))
+            r = evaluate_agents(met, bathy, eng, times, tl, **kw)
+            bow.append(np.where(r["state_unknown"][..., 0], np.nan, r["bow"][..., 0]))
+        return windows.window_grid(
+            times, bow_heave_site=np.min(np.stack(bow), axis=0), msi_max_out=transit(out),
+            msi_max_in=transit(back), site_lon=site_lon, site_lat=site_lat,
+            criteria=self.criteria(), hours=hours,
+        )
+
+
+def _expected(p, unit):
+    """What a parameter accepts, in words, for an error message."""
+    u = f" [{unit}]" if unit and not unit.startswith("[") else (f" {unit}" if unit else "")
+    if isinstance(p, param.Selector):
+        return "one of " + ", ".join(repr(o) for o in p.objects)
+    if isinstance(p, param.Boolean):
+        return "true or false"
+    if isinstance(p, param.Integer | param.Number) and p.bounds:
+        lo, hi = p.bounds
+        inc = getattr(p, "inclusive_bounds", (True, True))
+        kind = "an integer" if isinstance(p, param.Integer) else "a number"
+        return f"{kind} in {'[' if inc[0] else '('}{lo:g}, {hi:g}{']' if inc[1] else ')'}{u}"
+    if isinstance(p, param.Range):
+        lo, hi = p.bounds
+        return f"[first, last] within [{lo:g}, {hi:g}]{u}"
+    if isinstance(p, param.List):
+        return f"a list{u}"
+    if isinstance(p, param.CalendarDate):
+        return "a date YYYY-MM-DD"
+    return f"a {type(p).__name__.lower()}{u}"
+
+
+def _keys(paths):
+    """(path, size, mtime) per file: a cache key on the files' identity and content state."""
+    out = []
+    for p in paths:
+        p = Path(p)
+        try:
+            st = p.stat()
+        except FileNotFoundError:
+            raise DataFileError(f"file '{p}' does not exist") from None
+        out.append((str(p.resolve()), st.st_size, st.st_mtime_ns))
+    return tuple(out)
+
+
+@lru_cache(maxsize=16)
+def _open_cached(keys, kind):
+    paths = [k[0] for k in keys]
+    if kind == "metocean":
+        return metocean.open_metocean(paths if len(paths) > 1 else paths[0]).load()
+    if kind == "bathymetry":
+        return metocean.open_bathymetry(paths[0]).load()
+    return vessel.read_rao(paths[0])
+
+
+_TABLES: dict = {}
+
+
+def _tables(rao, channels, msi_channels, gamma):
+    key = (engine._content_hash(np.asarray(rao["rao"].values)), channels, msi_channels, gamma,
+           tuple(sorted((k, str(v)) for k, v in rao.attrs.items())))
+    if key not in _TABLES:
+        _TABLES[key] = engine.prepare_tables(rao, channels=channels, msi_channels=msi_channels,
+                                             gamma=gamma)  # fmt: skip
+    return _TABLES[key]
+
+
+def _atomic_write_bytes(path: Path, data: bytes):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass
+class Results:
+    """What a run produced: the scenario, the evaluated trips and the window grid."""
+
+    scenario: Scenario
+    trips: xr.Dataset
+    grid: xr.Dataset | None
+
+    def save(self, path):
+        """Write trips (root group) and grid (group ``windows``) to one NetCDF file, atomically.
+
+        The file is written under a temporary name in the same folder and renamed when complete:
+        an interrupted write never leaves a partial result at ``path``.
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            _for_netcdf(self.trips).to_netcdf(tmp, mode="w")
+            if self.grid is not None:
+                _for_netcdf(self.grid).to_netcdf(tmp, mode="a", group="windows")
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+
+def _for_netcdf(ds: xr.Dataset) -> xr.Dataset:
+    """NetCDF has no bool or object strings with NaN: store flags as int8, keep the rest."""
+    out = ds.copy()
+    for k, v in out.variables.items():
+        if v.dtype == bool:
+            out[k] = v.astype(np.int8)
+            out[k].attrs["flag_values"] = "0 false, 1 true"
+            out[k].attrs["owm_panel_dtype"] = "bool"
+    out.attrs["owm_panel_version"] = __version__
+    return out
+
+
+def load_results(path):
+    """Read a results file written by :meth:`Results.save` as (trips, grid)."""
+    path = Path(path)
+    try:
+        trips = xr.load_dataset(path)
+    except FileNotFoundError:
+        raise DataFileError(f"results file '{path}' does not exist") from None
+    except (OSError, ValueError) as exc:
+        raise DataFileError(
+            f"results file '{path}' cannot be read ({exc}); expected a NetCDF file written by "
+            "owm-panel run (a truncated file or another format)") from None
+    schema = trips.attrs.get("owm_panel_schema")
+    if schema != "trips/1":
+        raise DataFileError(
+            f"results file '{path}': owm_panel_schema = {schema!r}; expected 'trips/1' "
+            "(a file from another tool or version)")
+    try:
+        grid = xr.load_dataset(path, group="windows")
+    except (OSError, ValueError, KeyError):
+        grid = None
+    for ds in (trips, grid):
+        if ds is None:
+            continue
+        for k, v in list(ds.variables.items()):
+            if v.attrs.get("owm_panel_dtype") == "bool":
+                ds[k] = v.astype(bool)
+    return trips, grid

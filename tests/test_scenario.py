@@ -1,0 +1,145 @@
+"""Scenario files, validation messages, a whole run, the results file and the CLI."""
+
+import numpy as np
+import pytest
+import xarray as xr
+from rao_fixtures import analytic_rao
+from test_trips import flat_bathymetry, point_series
+
+from owm_panel import cli, vessel
+from owm_panel.errors import ScenarioError
+from owm_panel.scenario import Scenario, load_results
+
+TOML = """
+name = "test plan"
+
+[data]
+metocean = ["met.nc"]
+bathymetry = "bathy.nc"
+vessel = "vessel.nc"
+
+[route]
+out = [[8.40, 55.48, 8.0], [8.30, 55.46, 21.0], [7.744, 55.65, 0.0]]
+back_speed_kn = 21.0
+landings = [180.0]
+
+[schedule]
+start = "2018-11-19"
+end = "2018-11-20"
+departure_hours = [6, 7, 8, 9, 10, 11, 12]
+working_hours = [6, 20]
+operation_hours = 6.0
+max_time_at_sea_hours = 9.0
+time_step_s = 60.0
+
+[criteria]
+msi_sail_out = 25.0
+msi_sail_in = 50.0
+rung_spacing = 0.2
+rungs = 4
+require_sail_in = true
+
+[engine]
+name = "direct"
+msi_measure = "mean_abs"
+msi_point = "heave"
+gamma = 3.3
+"""
+
+
+@pytest.fixture
+def folder(tmp_path):
+    met = point_series(hs_sea=0.8, tp_sea=4.0, dir_sea=45.0, hs_swell=0.4, tp_swell=9.0,
+                       dir_swell=330.0, start="2018-11-18", end="2018-11-22")
+    met.to_netcdf(tmp_path / "met.nc")
+    flat_bathymetry().to_netcdf(tmp_path / "bathy.nc")
+    rao = analytic_rao()
+    vessel.write_rao(vessel.make_rao_dataset(
+        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
+        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
+        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
+        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
+        provenance="analytic test body"), tmp_path / "vessel.nc")
+    (tmp_path / "plan.toml").write_text(TOML)
+    return tmp_path
+
+
+def test_round_trip(folder):
+    sc = Scenario.from_toml(folder / "plan.toml")
+    assert sc.operation_hours == 6.0 and sc.departure_hours == [6, 7, 8, 9, 10, 11, 12]
+    sc.save(folder / "again.toml")
+    again = Scenario.from_toml(folder / "again.toml")
+    assert again.to_dict() == sc.to_dict()
+    assert sc.criteria().bow_heave_limit == pytest.approx(0.60)
+    assert sc.departures().size == 14
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("msi_sail_out = 25.0", "msi_sail_ot = 25.0"),
+         r"unknown key 'criteria.msi_sail_ot'; expected one of"),
+        (("operation_hours = 6.0", 'operation_hours = "six"'), r"'schedule.operation_hours'"),
+        (("msi_sail_out = 25.0", "msi_sail_out = 120.0"), r"'criteria.msi_sail_out' = 120.0"),
+        (("rungs = 4", "rungs = 1"), r"'criteria.rungs' = 1"),
+        (("out = [[8.40, 55.48, 8.0], [8.30, 55.46, 21.0], [7.744, 55.65, 0.0]]", "out = []"),
+         r"'route.out' has 0 point\(s\)"),
+        (("[8.30, 55.46, 21.0]", "[8.40, 55.48, 21.0]"), r"leg 0 .* has length 0.00 m"),
+        (("[8.40, 55.48, 8.0]", "[8.40, 55.48, 0.0]"), r"leg 0 speed = 0.0 kn; expected > 0"),
+        (("departure_hours = [6, 7, 8, 9, 10, 11, 12]", "departure_hours = [4, 7]"),
+         r"contains 4, outside the working hours 6–20 h UTC"),
+        (("operation_hours = 6.0", "operation_hours = 8.0"),
+         r"makes a trip of .* longer than schedule.max_time_at_sea_hours = 9 h"),
+        (('start = "2018-11-19"', 'start = "19/11/2018"'), r"expected a date YYYY-MM-DD"),
+        (('name = "direct"', 'name = "fast"'), r"'engine.name'"),
+        (('end = "2018-11-20"', 'end = "2018-11-10"'), r"is before schedule.start"),
+    ],
+)
+def test_bad_scenarios_are_named(folder, edit, match):
+    text = TOML.replace(*edit)
+    assert text != TOML
+    (folder / "bad.toml").write_text(text)
+    with pytest.raises(ScenarioError, match=match) as info:
+        Scenario.from_toml(folder / "bad.toml")
+    assert "\n" not in str(info.value)
+    assert "bad.toml" in str(info.value)
+
+
+def test_run_and_results_file(folder):
+    sc = Scenario.from_toml(folder / "plan.toml")
+    res = sc.run()
+    trips = res.trips
+    assert trips.sizes["trip"] == 14
+    assert {"msi_max_sail_out", "bow_heave_max_operation", "feasible"} <= set(trips.variables)
+    # constant sea: every departure sees the same motions
+    np.testing.assert_allclose(trips["msi_max_sail_out"], trips["msi_max_sail_out"][0],
+                               rtol=1e-6)
+    assert res.grid is not None and res.grid.sizes["hour"] == 15
+    path = res.save(folder / "out" / "res.nc")
+    back, grid = load_results(path)
+    xr.testing.assert_allclose(back["msi"], trips["msi"])
+    assert back["feasible"].dtype == bool
+    assert Scenario.from_dict(
+        __import__("tomllib").loads(back.attrs["scenario"])).to_dict()["route"] == (
+        sc.to_dict()["route"])
+    assert not list((folder / "out").glob("*.tmp"))
+
+
+def test_cli_run_and_windows(folder, capsys):
+    out = folder / "r.nc"
+    assert cli.main(["run", str(folder / "plan.toml"), "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "14 trips" in text and "2018-11-19" in text
+    assert cli.main(["windows", str(out)]) == 0
+    assert "bow heave" in capsys.readouterr().out.lower()
+
+
+def test_cli_user_error_is_one_line_exit_2(folder, capsys):
+    (folder / "bad.toml").write_text(TOML.replace("rungs = 4", "rungs = 1"))
+    assert cli.main(["run", str(folder / "bad.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("owm-panel: error: scenario") and "\n" not in err
+    assert cli.main(["windows", str(folder / "missing.nc")]) == 2
+    (folder / "junk.nc").write_bytes(b"CDF\x01 truncated")
+    assert cli.main(["windows", str(folder / "junk.nc")]) == 2
+    assert "cannot be read" in capsys.readouterr().err

@@ -1,0 +1,181 @@
+"""Trip simulation: kinematics, relative quantities and the physics per step."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+from rao_fixtures import analytic_rao
+
+from owm_panel import comfort, engine, response, spectra
+from owm_panel.constants import KNOT
+from owm_panel.errors import CoverageError, RouteError
+from owm_panel.nomenclature import set_attributes
+from owm_panel.route import GEOD, Route
+from owm_panel.trips import simulate_trips, trip_timeline
+
+PORT = (8.40, 55.48)
+SITE = (7.744, 55.65)
+
+
+def point_series(*, hs_sea=1.0, tp_sea=5.0, dir_sea=0.0, hs_swell=0.0, tp_swell=10.0,
+                 dir_swell=0.0, current_speed=0.0, current_dir=0.0, water_level=0.0,
+                 start="2018-11-18", end="2018-11-23"):
+    time = pd.date_range(start, end, freq="1h")
+    n = time.size
+    val = dict(hs_sea=hs_sea, tp_sea=tp_sea, dir_sea=dir_sea, hs_swell=hs_swell,
+               tp_swell=tp_swell, dir_swell=dir_swell, wind_speed=8.0, wind_dir=270.0,
+               water_level=water_level, current_speed=current_speed, current_dir=current_dir)
+    ds = xr.Dataset({k: ("time", np.full(n, float(v))) for k, v in val.items()},
+                    coords={"time": time})
+    ds.attrs["owm_panel_schema"] = "metocean/1"
+    return set_attributes(ds)
+
+
+def flat_bathymetry(depth=20.0, *, island=None):
+    lon = np.arange(7.3, 8.81, 0.01)
+    lat = np.arange(55.25, 55.86, 0.01)
+    elev = np.full((lat.size, lon.size), -float(depth))
+    if island is not None:
+        (x0, x1), (y0, y1) = island
+        elev[np.ix_((lat >= y0) & (lat <= y1), (lon >= x0) & (lon <= x1))] = 5.0
+    ds = xr.Dataset({"elevation": (("latitude", "longitude"), elev)},
+                    coords={"latitude": lat, "longitude": lon})
+    ds.attrs["owm_panel_schema"] = "bathymetry/1"
+    return set_attributes(ds)
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return engine.prepare_tables(analytic_rao(), channels=("heave", "roll", "pitch", "bow"))
+
+
+@pytest.fixture(scope="module")
+def direct(tables):
+    return engine.DirectEngine(tables)
+
+
+@pytest.fixture(scope="module")
+def route():
+    return Route.from_points([(*PORT, 8.0), (8.30, 55.46, 21.0), (*SITE, 0.0)], name="test")
+
+
+def run(met, eng, route, *, bathy=None, departures=("2018-11-19T07:00",), **kw):
+    kw.setdefault("operation_s", 6 * 3600.0)
+    return simulate_trips(met, bathy if bathy is not None else flat_bathymetry(), eng,
+                          route_out=route, route_in=route.reversed(speeds_kn=21.0),
+                          departures=np.array(departures, dtype="datetime64[ns]"), **kw)
+
+
+def test_phase_bookkeeping_matches_route_length_and_speeds(route):
+    _, _, d0 = GEOD.inv(*PORT, 8.30, 55.46)
+    _, _, d1 = GEOD.inv(8.30, 55.46, *SITE)
+    t_out = d0 / (8 * KNOT) + d1 / (21 * KNOT)
+    t_in = (d0 + d1) / (21 * KNOT)
+    assert route.duration == pytest.approx(t_out, rel=1e-12)
+    tl = trip_timeline(route, route.reversed(speeds_kn=21.0), operation_s=6 * 3600.0,
+                       time_step_s=60.0, site_heading=0.0)
+    tau, phase = tl.tau[0], tl.phase[0]
+    assert tau[-1] == pytest.approx(t_out + 6 * 3600 + t_in, rel=1e-12)
+    assert tau[phase == 0].max() < t_out <= tau[phase == 1].min() + 60.0
+    assert tau[phase == 2].min() > t_out + 6 * 3600 >= tau[phase == 1].max()
+    # at the site the vessel stands still with its bow on the landing
+    assert np.all(tl.speed[0][phase == 1] == 0.0)
+    np.testing.assert_allclose(tl.lon[0][phase == 1], SITE[0], atol=1e-9)
+    # it is back in port at the end
+    assert tl.lon[0][-1] == pytest.approx(PORT[0], abs=1e-9)
+    # the distance sailed between steps is SOG·Δt along the geodesic
+    _, _, step = GEOD.inv(tl.lon[0][:-1], tl.lat[0][:-1], tl.lon[0][1:], tl.lat[0][1:])
+    sog = tl.speed[0][:-1]
+    same_leg = (phase[:-1] == 0) & (phase[1:] == 0) & (np.abs(np.diff(tl.speed[0])) == 0)
+    np.testing.assert_allclose(np.asarray(step)[same_leg], (sog * 60.0)[same_leg], rtol=1e-9)
+
+
+def test_still_water_gives_zero_motions(direct, route):
+    ds = run(point_series(hs_sea=0.0, tp_sea=np.nan, dir_sea=np.nan), direct, route)
+    for v in ("msi", "bow_heave", "heave", "roll", "pitch"):
+        assert float(np.abs(ds[v]).max()) == 0.0, v
+    assert not ds["state_unknown"].any()
+
+
+def test_constant_sea_reproduces_single_state_physics(tables, direct, route):
+    """Each step equals the spectra/response/comfort functions applied by hand to that state."""
+    met = point_series(hs_sea=1.2, tp_sea=5.5, dir_sea=300.0, hs_swell=0.6, tp_swell=11.0,
+                       dir_swell=330.0)
+    ds = run(met, direct, route)
+    s = 30  # a sail-out step at 21 kn
+    course = float(ds["course"][0, s])
+    u = float(ds["speed_through_water"][0, s])
+    assert u == pytest.approx(21 * KNOT)
+    om = tables.omega
+    depth = float(ds["depth"][0, s])
+    assert depth == pytest.approx(20.0)
+    m = np.zeros(3)
+    mb = 0.0
+    for hs, tp, d in ((1.2, 5.5, 300.0), (0.6, 11.0, 330.0)):
+        beta = float(spectra.relative_heading(course, d))
+        amp, _ = engine._interp_amplitude(tables, np.array([depth]), np.array([u]),
+                                          np.array([beta]))
+        we = spectra.encounter_frequency(om, u, beta, depth)
+        sp = spectra.jonswap(om, hs, tp)
+        m += response.response_moments(om, sp, amp[0, 0].astype(float), we)
+        mb += response.response_moments(om, sp, amp[0, 3].astype(float), we, orders=(0,))[0]
+    assert float(ds["msi"][0, s]) == pytest.approx(float(comfort.msi_from_moments(m[1], m[2])),
+                                                  rel=1e-4)
+    assert float(ds["bow_heave"][0, s]) == pytest.approx(
+        float(response.significant_amplitude(mb)), rel=1e-5)
+    assert float(ds["heave"][0, s]) == pytest.approx(
+        float(response.significant_amplitude(m[0])), rel=1e-5)
+
+
+def test_current_changes_speed_through_water_as_a_vector(direct, route):
+    met = point_series(current_speed=1.0, current_dir=90.0)  # flowing to the east
+    ds = run(met, direct, route)
+    s = 30
+    course = np.deg2rad(float(ds["course"][0, s]))
+    sog = float(ds["speed_over_ground"][0, s])
+    expect = sog - 1.0 * np.sin(course)  # current east, projected on the course
+    assert float(ds["speed_through_water"][0, s]) == pytest.approx(expect, rel=1e-9)
+    # the vessel heads north-west: an east-going current is partly from ahead → U > SOG
+    assert float(ds["speed_through_water"][0, s]) > sog
+    # at the site (SOG 0) the speed through the water is minus the current along the heading
+    site = int(np.nonzero(ds["phase"].values[0] == 1)[0][10])
+    heading = np.deg2rad(float(ds["course"][0, site]))
+    assert float(ds["speed_through_water"][0, site]) == pytest.approx(-np.sin(heading))
+
+
+def test_route_over_land_is_refused(direct, route):
+    island = ((8.00, 8.10), (55.50, 55.60))  # on the way north-west
+    with pytest.raises(RouteError, match="crosses land"):
+        run(point_series(), direct, route, bathy=flat_bathymetry(island=island))
+
+
+def test_schedule_outside_the_data_is_refused(direct, route):
+    with pytest.raises(CoverageError):
+        run(point_series(end="2018-11-19T10:00"), direct, route)
+
+
+def test_best_of_two_landings(direct, route):
+    """Two ladders, waves from the east: each trip takes the landing with the lower bow heave."""
+    met = point_series(hs_sea=1.0, tp_sea=5.0, dir_sea=90.0)
+    south = run(met, direct, route, landings=(180.0,))  # heading north: beam seas
+    west = run(met, direct, route, landings=(270.0,))  # heading east: head seas
+    both = run(met, direct, route, landings=(180.0, 270.0))
+    op = south["phase"].values[0] == 1
+    peak = {o: float(r["bow_heave"][0][op].max()) for o, r in ((180.0, south), (270.0, west))}
+    best = min(peak, key=peak.get)
+    assert peak[180.0] != pytest.approx(peak[270.0], rel=0.05)
+    assert float(both["landing"][0]) == best
+    np.testing.assert_allclose(both["bow_heave"].values[0][op],
+                               (south if best == 180.0 else west)["bow_heave"].values[0][op])
+    np.testing.assert_allclose(both["course"].values[0][op], (best + 180.0) % 360.0)
+
+
+def test_msdv_accumulates_per_transit_and_matches_constant_exposure(direct, route):
+    met = point_series(hs_sea=1.0, tp_sea=4.0, dir_sea=315.0)
+    ds = run(met, direct, route)
+    ph = ds["phase"].values[0]
+    dose = ds["msdv"].values[0]
+    assert np.all(np.isnan(dose[ph == 1]))
+    out = dose[ph == 0]
+    assert np.all(np.diff(out) >= 0)
+    assert dose[np.nonzero(ph == 2)[0][0]] < out[-1]  # restarts for the sail-in
