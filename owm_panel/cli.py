@@ -71,7 +71,7 @@ def _cmd_windows(args):
     from . import windows
     from .scenario import load_results
 
-    trips, grid = load_results(args.results)
+    _, grid = load_results(args.results)
     if grid is None:
         raise OwmError(f"results file '{args.results}' has no window grid (group 'windows')")
     print(windows.format_grid(grid))

@@ -386,7 +386,8 @@ def _interp_amplitude(tables: ResponseTables, depth, speed, beta):
     """
     idx, w, clamped = _corner_weights(tables, depth, speed, beta)
     flat = tables.amplitude32.reshape(-1, *tables.amplitude32.shape[3:])
-    return np.einsum("ic,icjw->ijw", w.astype(np.float32), flat[idx], optimize=True), clamped
+    corners = np.take(flat, idx, axis=0)
+    return np.einsum("ic,icjw->ijw", w.astype(np.float32), corners, optimize=True), clamped
 
 
 class DirectEngine:
@@ -522,20 +523,38 @@ def _refine(grid, factor):
     return np.concatenate([inner, grid[-1:]])
 
 
+_GATHER_BLOCK = 8192
+
+
 def _quadrilinear(tab, axes, points, *, periodic_axis=2):
-    """Linear interpolation of ``tab[(d, s, h, t, m)]`` at per-state points, summed over corners."""
-    ws = []
+    """Linear interpolation of ``tab[d, s, h, t, :]`` at per-state points: (n, n_quantity).
+
+    The 16 corner cells are formed axis by axis (cell = ((d·ns + s)·nh + h)·nt + t), gathered
+    with ``np.take`` from the table viewed as (cells, quantities) and contracted with their
+    weights, block by block so that the temporaries stay in cache.
+    """
+    per_axis = []
+    clamped = np.zeros(np.shape(points[0]), dtype=bool)
     for ax, (grid, x) in enumerate(zip(axes, points, strict=True)):
         i0, i1, w1, cl = _weights(grid, x, periodic=360.0 if ax == periodic_axis else None)
-        ws.append(((i0, 1.0 - w1), (i1, w1), cl))
-    acc = 0.0
-    for di, dw in ws[0][:2]:
-        for si, sw in ws[1][:2]:
-            for hi, hw in ws[2][:2]:
-                for ti, tw in ws[3][:2]:
-                    acc = acc + (dw * sw * hw * tw)[:, None] * tab[di, si, hi, ti]
-    clamped = ws[0][2] | ws[1][2] | ws[3][2]
-    return acc, clamped
+        w1 = w1.astype(np.float32)
+        per_axis.append((np.stack([i0, i1], axis=1), np.stack([1 - w1, w1], axis=1)))
+        if ax != periodic_axis:
+            clamped |= cl
+    sizes = tab.shape[:4]
+    flat = tab.reshape(-1, tab.shape[-1])
+    n = clamped.size
+    out = np.empty((n, flat.shape[1]), dtype=np.float32)
+    for start in range(0, n, _GATHER_BLOCK):
+        sl = slice(start, start + _GATHER_BLOCK)
+        idx, w = per_axis[0][0][sl], per_axis[0][1][sl]
+        for (ii, ww), size in zip(per_axis[1:], sizes[1:], strict=True):
+            b = idx.shape[0]
+            idx = (idx[:, :, None] * size + ii[sl, None, :]).reshape(b, -1)
+            w = (w[:, :, None] * ww[sl, None, :]).reshape(b, -1)
+        # np.take on axis 0 gathers rows ~2.5× faster than fancy indexing
+        np.einsum("nc,ncq->nq", w, np.take(flat, idx, axis=0), out=out[sl])
+    return out, clamped
 
 
 class CachedEngine:

@@ -134,7 +134,7 @@ class Scenario(param.Parameterized):
                     f"scenario '{source}': unknown key '{key}'{hint}; expected one of "
                     f"{', '.join(FIELDS)}"
                 )
-            name, unit = FIELDS[key]
+            name = FIELDS[key][0]
             if name == "metocean" and isinstance(v, str):
                 v = [v]
             if name in ("start", "end") and isinstance(v, str):

@@ -115,12 +115,6 @@ def trip_timeline(route_out: Route, route_in: Route, *, operation_s, time_step_s
     return Timeline(*(a[None, :] for a in (tau, lon, lat, course, speed, phase)))
 
 
-def _sample(met, bathymetry, times, lon, lat):
-    got = metocean.sample(met, times.ravel(), lon.ravel(), lat.ravel(), bathymetry=bathymetry)
-    shape = times.shape
-    return {k: v.reshape(*v.shape[:-1], *shape) for k, v in got.items()}
-
-
 def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
                     measure="mean_abs", msi_channel="heave", spreading=None, progress=None):
     """Metocean, sea states and responses of every agent at every step.
@@ -151,12 +145,27 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
     dep = np.asarray(departures, dtype="datetime64[ns]")
     n_trip, n_step = dep.size, timeline.n_step
     tau_ns = (timeline.tau * 1e9).round().astype("timedelta64[ns]")
-    times = dep[:, None] + tau_ns
-    lon = np.broadcast_to(timeline.lon, (n_trip, n_step))
-    lat = np.broadcast_to(timeline.lat, (n_trip, n_step))
-    course = np.broadcast_to(timeline.course, (n_trip, n_step))
-    sog = np.broadcast_to(timeline.speed, (n_trip, n_step))
-    got = _sample(met, bathymetry, times, lon, lat)
+    times = (dep[:, None] + tau_ns).ravel()
+    rows = np.stack([getattr(timeline, f) for f in ("lon", "lat", "course", "speed")])
+    kin = [np.broadcast_to(r, (n_trip, n_step)).ravel() for r in rows]
+    # Agents at the same place with the same course and speed at the same time (the vessels
+    # waiting at the site, whose operation windows overlap by hours) share one state: each
+    # distinct (time, kinematics) is evaluated once. Exact, not an approximation.
+    _, place = np.unique(rows.reshape(4, -1), axis=1, return_inverse=True)
+    place = np.broadcast_to(place.reshape(timeline.tau.shape), (n_trip, n_step)).ravel()
+    key = times.astype(np.int64) * (int(place.max()) + 1) + place
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    res = _evaluate_points(met, bathymetry, eng, times[first], *(k[first] for k in kin),
+                           measure=measure, msi_channel=msi_channel, spreading=spreading,
+                           progress=progress)  # fmt: skip
+    return {k: v[..., inverse.ravel()].reshape(*v.shape[:-1], n_trip, n_step)
+            for k, v in res.items()}
+
+
+def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, measure,
+                     msi_channel, spreading, progress):
+    """:func:`evaluate_agents` on flat arrays of distinct points."""
+    got = metocean.sample(met, times, lon, lat, bathymetry=bathymetry)
     shape = got["hs_sea"].shape
     psi = np.deg2rad(course)
     cur = np.deg2rad(got["current_dir"])
@@ -171,17 +180,16 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
         hs=np.stack([got["hs_sea"], got["hs_swell"]], axis=-1).reshape(-1, 2),
         tp=np.stack([got["tp_sea"], got["tp_swell"]], axis=-1).reshape(-1, 2),
         beta=beta.reshape(-1, 2),
-        speed=stw.ravel(),
+        speed=np.broadcast_to(stw, shape).ravel(),
         depth=got["depth"].ravel(),
     )
-    depth_flat = states.depth
-    dry = np.nan_to_num(depth_flat, nan=1.0) <= 0
+    dry = np.nan_to_num(states.depth, nan=1.0) <= 0
     if dry.any():
+        i = int(np.argmax(dry)) % lon.size
         raise RouteError(
-            f"{int(dry.sum())} state(s) with water depth ≤ 0 m (first at "
-            f"{np.ravel(lon)[np.argmax(dry) % lon.size]:.4f}° E, "
-            f"{np.ravel(lat)[np.argmax(dry) % lat.size]:.4f}° N): the track crosses land or a "
-            "drying flat at low water"
+            f"{int(dry.sum())} state(s) with water depth ≤ 0 m (first at {lon[i]:.4f}° E, "
+            f"{lat[i]:.4f}° N, {np.datetime_as_string(times[i], unit='m')}): the track crosses "
+            "land or a drying flat at low water"
         )
     if spreading is not None:
         offsets, weights = spectra.cos2s_weights(*spreading)
@@ -191,7 +199,7 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
                                     msi_channel=msi_channel)  # fmt: skip
     out = dict(got)
     out["hs"] = spectra.hs_total(got["hs_sea"], got["hs_swell"])
-    out["speed_through_water"] = stw
+    out["speed_through_water"] = np.broadcast_to(stw, shape)
     for k, v in summary.items():
         out[k] = v.reshape(shape)
     out["rao_clamped"] = clamped.reshape(shape)

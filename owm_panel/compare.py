@@ -1,0 +1,320 @@
+"""Motion-based versus Hs-threshold planning, forecast sensitivity and ensembles.
+
+The seed's central claim (§4, Figures 11–12) is that planning from vessel motions and planning
+from significant-wave-height thresholds disagree on a meaningful share of trips. This module
+turns stored per-trip maxima into that comparison without re-simulating anything:
+
+- the two planners of the seed's eq. 12 (:func:`motion_decisions`, :func:`hs_decisions`);
+- the threshold sweep over MSI × bow-heave limits (:func:`threshold_sweep`);
+- the calibration of an Hs pair to each motion pair (:func:`calibrate`), defined below;
+- confusion shares (Figure 11) and monthly success rates (Figure 12).
+
+Calibration, defined (the seed's "iterative procedure" is ambiguous: many Hs pairs give one
+success rate). For a motion pair whose planner accepts ``c`` of the ``n`` known trips, the
+candidates are the Hs pairs (sail-out limit, site limit) on a grid made of every distinct trip
+maximum (rounded to 1 mm) whose planner accepts between ``c − 1`` and ``c + 1`` trips; among
+them the chosen pair is the one that agrees best with the motion-based decisions (fewest false
+positives + false negatives; ties → the smallest count miss, then the lowest limits). The
+spread of all candidates' limits is reported with it. When no pair comes within one trip
+(possible only when many trips share one Hs maximum) the nearest count is used and
+``calibration_miss`` says by how many trips.
+
+Success rates are shares of the trips whose required states are known; trips with unknown
+states are counted apart (``n_unknown``), never as feasible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from .errors import InputError
+from .nomenclature import set_attributes
+
+__all__ = [
+    "BOW_LIMITS",
+    "MSI_LIMITS",
+    "calibrate",
+    "confusion",
+    "hs_decisions",
+    "monthly_rates",
+    "motion_decisions",
+    "perturb_metocean",
+    "threshold_sweep",
+    "trip_maxima",
+]
+
+#: The seed's nine MSI limits [%] and nine bow-heave limits [m] (§4).
+MSI_LIMITS = np.arange(20.0, 100.1, 10.0)
+BOW_LIMITS = np.round(np.arange(0.2, 1.01, 0.1), 10)
+
+_PHASE_OUT, _PHASE_OP, _PHASE_IN = 0, 1, 2
+
+
+def trip_maxima(trips: xr.Dataset) -> xr.Dataset:
+    """Per-trip maxima both planners need, from a trips dataset (dims trip × step).
+
+    Returns, on ``trip``: ``msi_max_sail_out``, ``bow_heave_max_operation``, ``msi_max_sail_in``
+    [%, m, %], ``hs_max_sail_out``, ``hs_max_operation`` [m], ``tp_max_sail_out``,
+    ``tp_max_operation`` [s] (peak period of the partition with the larger Hs),
+    ``wind_max_sail_out``, ``wind_max_operation`` [m s⁻¹], ``unknown_sail_out``,
+    ``unknown_operation``, ``unknown_sail_in`` and ``departure``. A phase maximum is NaN when a
+    state of that phase is unknown.
+    """
+    t = trips.transpose(..., "trip", "step")
+    phase = t["phase"].values
+    bad = t["state_unknown"].values.astype(bool)
+    hs_sea, hs_swell = t["hs_sea"].values, t["hs_swell"].values
+    tp_dom = np.where(np.nan_to_num(hs_swell) > np.nan_to_num(hs_sea), t["tp_swell"].values,
+                      t["tp_sea"].values)  # fmt: skip
+    fields = {
+        "msi": t["msi"].values, "bow_heave": t["bow_heave"].values, "hs": t["hs"].values,
+        "tp": tp_dom, "wind": t["wind_speed"].values,
+    }
+    out = {"departure": ("trip", t["departure"].values)}
+    lead = tuple(d for d in t["msi"].dims if d not in ("trip", "step"))
+    dims = (*lead, "trip")
+
+    def pmax(values, code):
+        inside = phase == code
+        unknown = (inside & (bad | np.isnan(values))).any(axis=-1) | ~inside.any(axis=-1)
+        m = np.where(inside, np.nan_to_num(values, nan=-np.inf), -np.inf).max(axis=-1)
+        return np.where(unknown, np.nan, m), unknown
+
+    for name, code, suffix in (("msi", 0, "sail_out"), ("bow_heave", 1, "operation"),
+                               ("msi", 2, "sail_in")):  # fmt: skip
+        m, unk = pmax(fields[name], code)
+        out[f"{name}_max_{suffix}"] = (dims, m)
+        out[f"unknown_{suffix}"] = (dims, unk)
+    for name in ("hs", "tp", "wind"):
+        for code, suffix in ((0, "sail_out"), (1, "operation")):
+            out[f"{name}_max_{suffix}"] = (dims, pmax(fields[name], code)[0])
+    ds = xr.Dataset(out, coords={"trip": t["trip"].values})
+    return set_attributes(ds)
+
+
+def motion_decisions(maxima, *, msi_limit, bow_heave_limit, msi_sail_in_limit=None):
+    """The motion-based planner of eq. 12: sail-out MSI ≤ limit and operation bow heave ≤ limit
+    (and sail-in MSI ≤ ``msi_sail_in_limit`` when given). NaN (unknown) is never a go."""
+    go = (maxima["msi_max_sail_out"] <= msi_limit) & (
+        maxima["bow_heave_max_operation"] <= bow_heave_limit)
+    if msi_sail_in_limit is not None:
+        go = go & (maxima["msi_max_sail_in"] <= msi_sail_in_limit)
+    return go
+
+
+def hs_decisions(maxima, *, hs_sail_out_limit, hs_site_limit, tp_limit=None, wind_limit=None):
+    """The traditional planner of eq. 12: Hs along the sail-out ≤ limit and Hs at the site
+    during the operation ≤ limit; optionally Tp ≤ ``tp_limit`` (the seed's "1.5 m and 10 s"
+    example) and wind ≤ ``wind_limit`` over both phases. NaN is never a go."""
+    go = (maxima["hs_max_sail_out"] <= hs_sail_out_limit) & (
+        maxima["hs_max_operation"] <= hs_site_limit)
+    if tp_limit is not None:
+        go = go & (maxima["tp_max_sail_out"] <= tp_limit) & (maxima["tp_max_operation"] <= tp_limit)
+    if wind_limit is not None:
+        go = go & (maxima["wind_max_sail_out"] <= wind_limit) & (
+            maxima["wind_max_operation"] <= wind_limit)
+    return go
+
+
+def _known(maxima, *, with_sail_in=False):
+    known = ~(maxima["unknown_sail_out"] | maxima["unknown_operation"])
+    if with_sail_in:
+        known = known & ~maxima["unknown_sail_in"]
+    return known.values
+
+
+def threshold_sweep(maxima, *, msi_limits=MSI_LIMITS, bow_limits=BOW_LIMITS):
+    """Success rate of the motion planner over a grid of limits, from the stored maxima.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``success_rate (msi_limit, bow_heave_limit)`` as a share of the known trips, ``count``
+        of trips accepted, and attrs ``n_known``, ``n_unknown``.
+    """
+    msi_limits = np.asarray(msi_limits, dtype=float)
+    bow_limits = np.asarray(bow_limits, dtype=float)
+    known = _known(maxima)
+    out = np.nan_to_num(maxima["msi_max_sail_out"].values[known], nan=np.inf)
+    op = np.nan_to_num(maxima["bow_heave_max_operation"].values[known], nan=np.inf)
+    count = ((out[None, None, :] <= msi_limits[:, None, None])
+             & (op[None, None, :] <= bow_limits[None, :, None])).sum(axis=-1)  # fmt: skip
+    n = int(known.sum())
+    ds = xr.Dataset(
+        {"count": (("msi_limit", "bow_heave_limit"), count),
+         "success_rate": (("msi_limit", "bow_heave_limit"), count / max(n, 1))},
+        coords={"msi_limit": msi_limits, "bow_heave_limit": bow_limits},
+        attrs={"n_known": n, "n_unknown": int((~known).sum())},
+    )
+    ds["msi_limit"].attrs.update(long_name="sail-out MSI limit", units="percent")
+    ds["bow_heave_limit"].attrs.update(long_name="operation bow-heave limit", units="m")
+    return set_attributes(ds)
+
+
+def _axis(values):
+    v = np.unique(np.round(values[np.isfinite(values)], 3))
+    return np.concatenate([[0.0], v[v > 0]]) if v.size else np.array([0.0])
+
+
+def _cumulative(idx_a, idx_b, na, nb, weights=None):
+    """count[i, j] = #trips with idx_a ≤ i and idx_b ≤ j (2-D cumulative histogram)."""
+    h = np.zeros((na, nb))
+    np.add.at(h, (idx_a, idx_b), 1.0 if weights is None else weights)
+    return h.cumsum(axis=0).cumsum(axis=1)
+
+
+def calibrate(maxima, *, msi_limits=MSI_LIMITS, bow_limits=BOW_LIMITS):
+    """For each motion pair, the Hs pair with the same success rate that agrees best with it.
+
+    See the module docstring for the definition. Returns a dataset on (msi_limit,
+    bow_heave_limit) with ``hs_sail_out_limit``, ``hs_site_limit`` [m], ``calibration_miss``
+    (trips between the two planners' counts), the spread of the candidate pairs
+    (``hs_sail_out_min/max``, ``hs_site_min/max``, ``n_candidates``), the confusion shares
+    ``true_positive``, ``true_negative``, ``false_positive``, ``false_negative`` (of the known
+    trips) and the ``success_rate`` of each planner.
+    """
+    msi_limits = np.asarray(msi_limits, dtype=float)
+    bow_limits = np.asarray(bow_limits, dtype=float)
+    known = _known(maxima)
+    n = int(known.sum())
+    if n == 0:
+        raise InputError("calibrate: no trip has known states; nothing to compare")
+    hs_out = maxima["hs_max_sail_out"].values[known]
+    hs_site = maxima["hs_max_operation"].values[known]
+    a, b = _axis(hs_out), _axis(hs_site)
+    # trip k is accepted by the Hs pair (a[i], b[j]) iff ia[k] ≤ i and ib[k] ≤ j
+    ia = np.searchsorted(a, np.round(hs_out, 3), side="left")
+    ib = np.searchsorted(b, np.round(hs_site, 3), side="left")
+    total = _cumulative(ia, ib, a.size, b.size)
+    m_out = maxima["msi_max_sail_out"].values[known]
+    m_op = maxima["bow_heave_max_operation"].values[known]
+    shape = (msi_limits.size, bow_limits.size)
+    res = {k: np.full(shape, np.nan) for k in (
+        "hs_sail_out_limit", "hs_site_limit", "calibration_miss", "hs_sail_out_min",
+        "hs_sail_out_max", "hs_site_min", "hs_site_max", "n_candidates", "true_positive",
+        "true_negative", "false_positive", "false_negative", "success_rate_motion",
+        "success_rate_hs")}
+    for p, ml in enumerate(msi_limits):
+        for q, bl in enumerate(bow_limits):
+            go = (m_out <= ml) & (m_op <= bl)
+            c = int(go.sum())
+            miss = np.abs(total - c)
+            best_miss = miss.min()
+            cand = miss <= max(1.0, best_miss)
+            tp = _cumulative(ia[go], ib[go], a.size, b.size)
+            disagreement = (total - tp) + (c - tp)  # FP + FN
+            score = np.where(cand, disagreement, np.inf)
+            # ties: smallest count miss, then the lowest limits (first in index order)
+            order = np.lexsort((np.add.outer(np.arange(a.size), np.arange(b.size)).ravel(),
+                                miss.ravel(), score.ravel()))
+            i, j = np.unravel_index(order[0], total.shape)
+            ci, cj = np.nonzero(cand)
+            tpv = tp[i, j]
+            res["hs_sail_out_limit"][p, q] = a[i]
+            res["hs_site_limit"][p, q] = b[j]
+            res["calibration_miss"][p, q] = total[i, j] - c
+            res["hs_sail_out_min"][p, q], res["hs_sail_out_max"][p, q] = a[ci].min(), a[ci].max()
+            res["hs_site_min"][p, q], res["hs_site_max"][p, q] = b[cj].min(), b[cj].max()
+            res["n_candidates"][p, q] = ci.size
+            res["true_positive"][p, q] = tpv / n
+            res["false_positive"][p, q] = (total[i, j] - tpv) / n
+            res["false_negative"][p, q] = (c - tpv) / n
+            res["true_negative"][p, q] = (n - total[i, j] - c + tpv) / n
+            res["success_rate_motion"][p, q] = c / n
+            res["success_rate_hs"][p, q] = total[i, j] / n
+    dims = ("msi_limit", "bow_heave_limit")
+    ds = xr.Dataset({k: (dims, v) for k, v in res.items()},
+                    coords={"msi_limit": msi_limits, "bow_heave_limit": bow_limits},
+                    attrs={"n_known": n, "n_unknown": int((~known).sum()),
+                           "definition": "see owm_panel.compare module docstring"})
+    for k in ("hs_sail_out_limit", "hs_site_limit", "hs_sail_out_min", "hs_sail_out_max",
+              "hs_site_min", "hs_site_max"):
+        ds[k].attrs["units"] = "m"
+    ds["calibration_miss"].attrs["long_name"] = "Hs planner count minus motion planner count"
+    return set_attributes(ds)
+
+
+def confusion(motion_go, hs_go, known=None):
+    """Confusion shares of two planners' decisions over the known trips.
+
+    ``false_positive``: Hs says go, motions say no (the vessel sails out for nothing);
+    ``false_negative``: Hs says no, motions say go (a lost working day).
+    """
+    m = np.asarray(motion_go, dtype=bool)
+    h = np.asarray(hs_go, dtype=bool)
+    k = np.ones_like(m) if known is None else np.asarray(known, dtype=bool)
+    n = max(int(k.sum()), 1)
+    return {
+        "true_positive": float((m & h & k).sum() / n),
+        "true_negative": float((~m & ~h & k).sum() / n),
+        "false_positive": float((~m & h & k).sum() / n),
+        "false_negative": float((m & ~h & k).sum() / n),
+    }
+
+
+def monthly_rates(maxima, *, msi_limit, bow_heave_limit, hs_sail_out_limit, hs_site_limit):
+    """Monthly success rates of both planners (the seed's Figure 12), over known trips."""
+    known = _known(maxima)
+    month = pd.DatetimeIndex(maxima["departure"].values).to_period("M")
+    m = motion_decisions(maxima, msi_limit=msi_limit, bow_heave_limit=bow_heave_limit).values
+    h = hs_decisions(maxima, hs_sail_out_limit=hs_sail_out_limit,
+                     hs_site_limit=hs_site_limit).values  # fmt: skip
+    df = pd.DataFrame({"month": month.astype(str), "known": known, "motion": m & known,
+                       "hs": h & known, "unknown": ~known})
+    g = df.groupby("month", sort=True).sum()
+    months = g.index.values
+    n = np.maximum(g["known"].values, 1)
+    ds = xr.Dataset(
+        {"success_rate_motion": ("month", g["motion"].values / n),
+         "success_rate_hs": ("month", g["hs"].values / n),
+         "n_known": ("month", g["known"].values), "n_unknown": ("month", g["unknown"].values)},
+        coords={"month": months},
+        attrs={"msi_limit": msi_limit, "bow_heave_limit": bow_heave_limit,
+               "hs_sail_out_limit": hs_sail_out_limit, "hs_site_limit": hs_site_limit},
+    )
+    return ds
+
+
+#: How each input is perturbed by :func:`perturb_metocean`: "scale" multiplies by (1 + f);
+#: "rotate" turns a direction by f × 180° (a percentage of a compass bearing would depend on
+#: where north is, so ±10 % is read as ±18°, a tenth of the half turn that separates head
+#: from following seas).
+PERTURBABLE = {
+    "hs": ("scale", ("hs_sea", "hs_swell")),
+    "tp": ("scale", ("tp_sea", "tp_swell")),
+    "mwd": ("rotate", ("dir_sea", "dir_swell")),
+    "ws": ("scale", ("wind_speed",)),
+    "wd": ("rotate", ("wind_dir",)),
+    "wl": ("scale", ("water_level",)),
+    "cs": ("scale", ("current_speed",)),
+    "cd": ("rotate", ("current_dir",)),
+}
+
+
+def perturb_metocean(met: xr.Dataset, *, inputs, fraction):
+    """A copy of ``met`` with the named inputs perturbed by ``fraction`` (e.g. ±0.1).
+
+    Parameters
+    ----------
+    met : xarray.Dataset
+        Standard metocean dataset.
+    inputs : sequence of str
+        Keys of :data:`PERTURBABLE` (the seed's H_m0, Tp, MWD, WS, WD, WL, CS, CD).
+    fraction : float
+        Relative change; directions turn by ``fraction × 180°``.
+    """
+    out = met.copy()
+    for key in inputs:
+        if key not in PERTURBABLE:
+            raise InputError(
+                f"unknown metocean input {key!r}; expected one of {', '.join(PERTURBABLE)}")
+        how, names = PERTURBABLE[key]
+        for name in names:
+            if how == "scale":
+                out[name] = met[name] * (1.0 + fraction)
+            else:
+                out[name] = (met[name] + 180.0 * fraction) % 360.0
+            out[name].attrs = dict(met[name].attrs)
+    return out
