@@ -78,6 +78,65 @@ def _cmd_windows(args):
     return 0
 
 
+def _cmd_compare(args):
+    from . import compare
+    from .scenario import Scenario, write_groups
+
+    sc = Scenario.from_toml(args.scenario)
+    prog = _Progress("trips", enabled=not args.quiet)
+    try:
+        res = sc.run(progress=prog, window_grid=False)
+    finally:
+        prog.close()
+    trips = res.trips
+    if "member" in trips.dims:
+        raise OwmError("compare: the scenario is an ensemble; compare needs deterministic data")
+    maxima = compare.trip_maxima(trips)
+    cal = compare.calibrate(maxima)
+    pick = cal.sel(msi_limit=args.msi, bow_heave_limit=args.bow, method="nearest")
+    hs_out, hs_site = float(pick["hs_sail_out_limit"]), float(pick["hs_site_limit"])
+    monthly = compare.monthly_rates(maxima, msi_limit=float(pick["msi_limit"]),
+                                    bow_heave_limit=float(pick["bow_heave_limit"]),
+                                    hs_sail_out_limit=hs_out, hs_site_limit=hs_site)
+    n, unk = cal.attrs["n_known"], cal.attrs["n_unknown"]
+    print(f"{sc.title}: {n} trips with known states, {unk} unknown (counted apart)")
+    print("\nThreshold sweep: motion-planner success rate [%] / calibrated Hs pair "
+          "[m] / disagreement FP+FN [%]")
+    table = cal.to_dataframe()[["success_rate_motion", "hs_sail_out_limit", "hs_site_limit",
+                                "false_positive", "false_negative"]]
+    table = table.assign(
+        success=(100 * table.success_rate_motion).round(1),
+        hs_pair=table.hs_sail_out_limit.map("{:.2f}".format) + "/" + table.hs_site_limit.map(
+            "{:.2f}".format),
+        disagree=(100 * (table.false_positive + table.false_negative)).round(1),
+    )[["success", "hs_pair", "disagree"]]
+    print(table.unstack("bow_heave_limit").to_string())
+    print(f"\nMonthly success rates [%] for MSI {float(pick['msi_limit']):g} %, bow heave "
+          f"{float(pick['bow_heave_limit']):.2f} m  ↔  Hs {hs_out:.2f} m out, {hs_site:.2f} m site")
+    mt = monthly.to_dataframe()[["success_rate_motion", "success_rate_hs", "n_known"]]
+    mt[["success_rate_motion", "success_rate_hs"]] *= 100
+    print(mt.round(1).to_string())
+    if args.out:
+        sweep = compare.threshold_sweep(maxima)
+        path = write_groups(args.out, {"/": maxima, "sweep": sweep, "calibration": cal,
+                                                "monthly": monthly})
+        print(f"comparison written to {path}")
+    return 0
+
+
+def _cmd_sensitivity(args):
+    from . import compare
+    from .scenario import Scenario
+
+    sc = Scenario.from_toml(args.scenario)
+    out = compare.forecast_sensitivity(sc, fraction=args.fraction)
+    print(f"{sc.title}: ±{args.fraction:.0%} perturbations, {out.sizes['trip']} trips")
+    df = out[["changed_trips", "changed_cells"]].to_dataframe()
+    df["feasible_trips"] = out["feasible"].sum("trip").values
+    print(df.to_string())
+    return 0
+
+
 def _cmd_sample_data(args):
     from . import samples
 
@@ -101,6 +160,19 @@ def build_parser():
     w = sub.add_parser("windows", help="print the Figure-10 window grid of a results file")
     w.add_argument("results", help="NetCDF written by 'owm-panel run --out'")
     w.set_defaults(func=_cmd_windows)
+
+    c = sub.add_parser("compare", help="motion-based vs Hs-threshold planning over a hindcast")
+    c.add_argument("scenario", help="scenario TOML file (a hindcast)")
+    c.add_argument("--msi", type=float, default=25.0, help="MSI limit for the monthly table [%%]")
+    c.add_argument("--bow", type=float, default=0.6, help="bow-heave limit for it [m]")
+    c.add_argument("--out", help="write maxima, sweep, calibration and monthly rates (NetCDF)")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(func=_cmd_compare)
+
+    e = sub.add_parser("sensitivity", help="the ±10 %% forecast-sensitivity study")
+    e.add_argument("scenario", help="scenario TOML file (a forecast)")
+    e.add_argument("--fraction", type=float, default=0.1, help="relative perturbation")
+    e.set_defaults(func=_cmd_sensitivity)
 
     s = sub.add_parser("sample-data", help="rebuild the shipped sample data")
     s.add_argument("--out", default=str(SAMPLE_DIR), help="folder (default: sample_data/)")

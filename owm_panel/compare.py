@@ -318,3 +318,87 @@ def perturb_metocean(met: xr.Dataset, *, inputs, fraction):
                 out[name] = (met[name] + 180.0 * fraction) % 360.0
             out[name].attrs = dict(met[name].attrs)
     return out
+
+
+def probability_of_success(evaluated: xr.Dataset) -> xr.Dataset:
+    """Probability of success per departure and per phase from an ensemble run.
+
+    Parameters
+    ----------
+    evaluated : xarray.Dataset
+        Evaluated trips with a ``member`` dimension (``Scenario.run`` on ensemble data).
+
+    Returns
+    -------
+    xarray.Dataset
+        On ``trip``: ``probability_of_success`` (share of members in which the trip is
+        feasible), ``probability_sail_out``, ``probability_operation``, ``probability_sail_in``,
+        ``n_members`` and ``n_unknown`` (members in which the trip is unknown: they count as no
+        success, and are reported apart).
+    """
+    if "member" not in evaluated.dims:
+        raise InputError("probability_of_success: the trips have no 'member' dimension; "
+                         "expected an ensemble run")
+    n = evaluated.sizes["member"]
+    out = xr.Dataset(
+        {
+            "probability_of_success": evaluated["feasible"].mean("member"),
+            "probability_sail_out": evaluated["feasible_sail_out"].mean("member"),
+            "probability_operation": evaluated["feasible_operation"].mean("member"),
+            "probability_sail_in": evaluated["feasible_sail_in"].mean("member"),
+            "n_unknown": evaluated["unknown"].sum("member"),
+        },
+        coords={"departure": evaluated["departure"]},
+        attrs={"n_members": n},
+    )
+    out["n_members"] = n
+    return set_attributes(out)
+
+
+def sensitivity_cases(*, fraction=0.1, inputs=tuple(PERTURBABLE)):
+    """The seed's study: each input ±fraction alone, then all together; the baseline first."""
+    cases = [("baseline", (), 0.0)]
+    for key in inputs:
+        for sign in (+1, -1):
+            label = f"{key} {'+' if sign > 0 else '−'}{fraction:.0%}"
+            cases.append((label, (key,), sign * fraction))
+    for sign in (+1, -1):
+        cases.append((f"all {'+' if sign > 0 else '−'}{fraction:.0%}", tuple(inputs),
+                      sign * fraction))  # fmt: skip
+    return cases
+
+
+def forecast_sensitivity(scenario, *, fraction=0.1, inputs=tuple(PERTURBABLE), progress=None):
+    """The seed's ±10 % forecast-sensitivity study, all cases simulated in one pass.
+
+    Every perturbed copy of the metocean data becomes one member of a stacked dataset, so the
+    cases share one sampling and one engine call.
+
+    Returns
+    -------
+    xarray.Dataset
+        On ``case``: ``feasible (case, trip)``, ``msi_max_sail_out``, ``bow_heave_max_operation``,
+        ``msi_max_sail_in (case, trip)``, ``changed_trips (case)`` (decisions that differ from the
+        baseline), and, from the window grid, ``changed_cells (case)`` (cells of the three grids
+        whose go/no-go differs from the baseline) and the grids' ``ok_*`` flags.
+    """
+    met, _, _ = scenario.load_inputs()
+    if "member" in met.dims:
+        raise InputError("forecast_sensitivity: the metocean data already has members")
+    cases = sensitivity_cases(fraction=fraction, inputs=inputs)
+    stacked = xr.concat([perturb_metocean(met, inputs=ins, fraction=f) for _, ins, f in cases],
+                        dim="member", data_vars="all", coords="minimal", compat="override")
+    res = scenario.run(metocean_override=stacked, progress=progress)
+    t = res.trips.rename(member="case")
+    names = [c[0] for c in cases]
+    keep = ["feasible", "msi_max_sail_out", "bow_heave_max_operation", "msi_max_sail_in"]
+    out = t[keep].assign_coords(case=names)
+    out["changed_trips"] = (out["feasible"] != out["feasible"].sel(case="baseline")).sum("trip")
+    g = res.grid.rename(member="case").assign_coords(case=names)
+    flags = [v for v in ("ok_bow_heave_site", "ok_msi_max_out", "ok_msi_max_in") if v in g]
+    for v in flags:
+        out[v] = g[v]
+    out["changed_cells"] = sum((g[v] != g[v].sel(case="baseline")).sum(("date", "hour"))
+                               for v in flags)  # fmt: skip
+    out.attrs.update(fraction=fraction, directions="rotated by fraction × 180°")
+    return out

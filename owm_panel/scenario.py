@@ -28,7 +28,7 @@ from .errors import DataFileError, OwmError, ScenarioError
 from .route import Route
 from .trips import Timeline, evaluate_agents, simulate_trips
 
-__all__ = ["FIELDS", "Results", "Scenario", "load_results"]
+__all__ = ["FIELDS", "Results", "Scenario", "load_results", "write_groups"]
 
 #: TOML key → (parameter name, unit shown in messages).
 FIELDS = {
@@ -36,6 +36,8 @@ FIELDS = {
     "data.metocean": ("metocean", "path(s)"),
     "data.bathymetry": ("bathymetry", "path"),
     "data.vessel": ("vessel", "path"),
+    "data.ensemble_members": ("ensemble_members", "members; 0 = deterministic"),
+    "data.ensemble_seed": ("ensemble_seed", ""),
     "route.out": ("route_out", "[[lon °E, lat °N, speed kn], …]"),
     "route.back": ("route_back", "[[lon °E, lat °N, speed kn], …]"),
     "route.back_speed_kn": ("back_speed_kn", "kn"),
@@ -68,6 +70,10 @@ class Scenario(param.Parameterized):
     metocean = param.List(default=[], item_type=str, doc="Metocean file(s), merged on read")
     bathymetry = param.String(default="", doc="Bathymetry grid file")
     vessel = param.String(default="", doc="RAO database file of the vessel")
+    ensemble_members = param.Integer(default=0, bounds=(0, 200), doc=(
+        "Synthetic ensemble of perturbed members made from a deterministic forecast "
+        "(owm_panel.samples.forecast_ensemble); 0 runs the data as they are"))
+    ensemble_seed = param.Integer(default=1, bounds=(0, None), doc="Seed of the ensemble")
     route_out = param.List(default=[], doc="Port → site waypoints [lon °E, lat °N, speed kn]")
     route_back = param.List(default=[], doc="Site → port waypoints; empty: the same track back")
     back_speed_kn = param.Number(default=21.0, bounds=(0.5, 60.0), allow_None=True,
@@ -279,7 +285,7 @@ class Scenario(param.Parameterized):
         return engine.CachedEngine(tables, progress=progress)
 
     # --- run ------------------------------------------------------------------------------
-    def run(self, *, progress=None, window_grid=True) -> Results:
+    def run(self, *, progress=None, window_grid=True, metocean_override=None) -> Results:
         """Simulate the plan and return :class:`Results`.
 
         Parameters
@@ -288,9 +294,25 @@ class Scenario(param.Parameterized):
             ``progress(done, total)`` with the stage counts (shared by the CLI and the app).
         window_grid : bool
             Also compute the Figure-10 products (transits departing every working hour).
+        metocean_override : xarray.Dataset, optional
+            Use this standard metocean dataset instead of the scenario's files (sensitivity
+            studies, ensembles held in memory).
+
+        Notes
+        -----
+        With a ``member`` dimension in the metocean data (or ``ensemble_members > 0``) all members
+        are simulated in one pass; the trips and the grid gain a ``member`` dimension and each
+        member is judged on its own.
         """
         self.validate(source=self.title)
         met, bathy, rao = self.load_inputs()
+        if metocean_override is not None:
+            met = metocean_override
+        elif self.ensemble_members:
+            from .samples import forecast_ensemble
+
+            met = forecast_ensemble(met, members=self.ensemble_members,
+                                    rng=np.random.default_rng(self.ensemble_seed))
         out, back = self.routes()
         metocean.check_period(
             met, np.datetime64(self.departures()[0]),
@@ -304,7 +326,7 @@ class Scenario(param.Parameterized):
             landings=tuple(self.landings), measure=self.msi_measure, msi_channel=self.msi_point,
             scenario_text=self.to_toml(), progress=progress,
         )
-        evaluated = windows.evaluate_trips(trips, self.criteria())
+        evaluated = _per_member(trips, lambda t: windows.evaluate_trips(t, self.criteria()))
         grid = self.window_grid(met, bathy, eng) if window_grid else None
         return Results(scenario=self, trips=evaluated, grid=grid)
 
@@ -334,11 +356,31 @@ class Scenario(param.Parameterized):
                                                        (float(o) + 180.0) % 360.0, 0.0, 1)))
             r = evaluate_agents(met, bathy, eng, times, tl, **kw)
             bow.append(np.where(r["state_unknown"][..., 0], np.nan, r["bow"][..., 0]))
-        return windows.window_grid(
-            times, bow_heave_site=np.min(np.stack(bow), axis=0), msi_max_out=transit(out),
-            msi_max_in=transit(back), site_lon=site_lon, site_lat=site_lat,
-            criteria=self.criteria(), hours=hours,
-        )
+        series = (np.min(np.stack(bow), axis=0), transit(out), transit(back))
+
+        def grid(b, o, i):
+            return windows.window_grid(
+                times, bow_heave_site=b, msi_max_out=o, msi_max_in=i, site_lon=site_lon,
+                site_lat=site_lat, criteria=self.criteria(), hours=hours,
+            )
+
+        if series[0].ndim == 1:
+            return grid(*series)
+        return xr.concat([grid(*(x[m] for x in series)) for m in range(series[0].shape[0])],
+                         dim="member")
+
+
+def _per_member(trips, fn):
+    """Apply ``fn`` to each ensemble member of ``trips`` (or to ``trips`` if it has none)."""
+    if "member" not in trips.dims:
+        return fn(trips)
+    parts = [fn(trips.isel(member=m)) for m in range(trips.sizes["member"])]
+    added = [v for v in parts[0].data_vars if v not in trips.data_vars]
+    stacked = xr.concat([p[added] for p in parts], dim="member", coords="minimal",
+                        compat="override")
+    out = trips.assign(stacked.data_vars)
+    out.attrs.update({k: v for k, v in parts[0].attrs.items() if k not in out.attrs})
+    return out
 
 
 def _expected(p, unit):
@@ -424,19 +466,27 @@ class Results:
         The file is written under a temporary name in the same folder and renamed when complete:
         an interrupted write never leaves a partial result at ``path``.
         """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        try:
-            _for_netcdf(self.trips).to_netcdf(tmp, mode="w")
-            if self.grid is not None:
-                _for_netcdf(self.grid).to_netcdf(tmp, mode="a", group="windows")
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        groups = {"/": self.trips}
+        if self.grid is not None:
+            groups["windows"] = self.grid
+        return write_groups(path, groups)
+
+
+def write_groups(path, groups):
+    """Write ``{group: dataset}`` ("/" is the root) to one NetCDF file via a temporary name."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        for i, (group, ds) in enumerate(groups.items()):
+            _for_netcdf(ds).to_netcdf(tmp, mode="w" if i == 0 else "a",
+                                      group=None if group == "/" else group)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def _for_netcdf(ds: xr.Dataset) -> xr.Dataset:

@@ -17,7 +17,7 @@ def analytic_rao(*, omega=None, headings=None, speeds_kn=(0, 6, 12, 18, 21), dep
     # resonant heave that dies out in waves shorter than the hull (Smith effect e^{-kT})
     h3 = (1.0 + 0.01 * u) * (1.0 + 0.002 * d) * np.exp(-k * 1.15) / (1.0 - r**2 + 0.5j * r)
     h5 = 1j * k * np.cos(b) * h3 * 0.8
-    h4 = 1j * k * np.sin(b) * h3 * 0.5
+    h4 = (0.3 + 0.5j) * k * np.sin(b) * h3  # not in quadrature: port ≠ starboard off-centre
     zero = np.zeros_like(h3)
     rao = np.stack([0.1 * h3, 0.1 * h4, h3, h4, h5, 0.1 * h4], axis=0)
     rao = rao + 0 * zero

@@ -118,6 +118,7 @@ def test_run_and_results_file(folder):
     path = res.save(folder / "out" / "res.nc")
     back, grid = load_results(path)
     xr.testing.assert_allclose(back["msi"], trips["msi"])
+    xr.testing.assert_allclose(grid["msi_max_out"], res.grid["msi_max_out"])
     assert back["feasible"].dtype == bool
     assert Scenario.from_dict(
         __import__("tomllib").loads(back.attrs["scenario"])).to_dict()["route"] == (
