@@ -106,19 +106,22 @@ def main(argv=None):
 
     # the loop interpolates real/imag parts (xarray), the engine amplitudes: compare loosely
     agree = np.median(np.abs(bow_loop / s["bow"][: len(sub)] - 1))
+    agree_msi = np.median(np.abs(msi_loop - s["msi"][: len(sub)]))
     big = s["msi"] > 1
     rel_cached = np.abs(sc["msi"] - s["msi"])[big] / s["msi"][big]
     print(f"RAO database: {label}; {args.states:,} states (sea + swell), "
           f"{tables.omega.size}-point ω grid")
-    print(f"direct engine, vectorised : {t_direct:8.2f} s  ({args.states / t_direct:,.0f} states/s)")
+    rate = args.states / t_direct
+    print(f"direct engine, vectorised : {t_direct:8.2f} s  ({rate:,.0f} states/s)")
     print(f"per-state Python loop     : {t_loop * args.states:8.1f} s  (timed on {len(sub)} "
           f"states, {1 / t_loop:,.0f} states/s)")
     print(f"ratio loop / direct       : {t_loop * args.states / t_direct:8.1f} ×")
     print(f"cached engine             : {t_cached:8.2f} s  (+ {t_build:.1f} s to build its "
           f"tables once), {t_direct / t_cached:.0f}× faster than direct")
-    print(f"cached vs direct MSI (MSI > 1 %): p99 relative error {np.percentile(rel_cached, 99):.2%}")
-    print(f"loop vs direct bow heave: median relative difference {agree:.2%} "
-          "(real/imag vs amplitude interpolation)")
+    p99 = np.percentile(rel_cached, 99)
+    print(f"cached vs direct MSI (MSI > 1 %): p99 relative error {p99:.2%}")
+    print(f"loop vs direct: bow heave median relative difference {agree:.2%}, MSI median "
+          f"difference {agree_msi:.3f} %-points (real/imag vs amplitude interpolation)")
 
 
 if __name__ == "__main__":
