@@ -93,7 +93,8 @@ def _cmd_compare(args):
         raise OwmError("compare: the scenario is an ensemble; compare needs deterministic data")
     maxima = compare.trip_maxima(trips)
     cal = compare.calibrate(maxima)
-    pick = cal.sel(msi_limit=args.msi, bow_heave_limit=args.bow, method="nearest")
+    pick = compare.calibrate(maxima, msi_limits=[args.msi], bow_limits=[args.bow]).isel(
+        msi_limit=0, bow_heave_limit=0)
     hs_out, hs_site = float(pick["hs_sail_out_limit"]), float(pick["hs_site_limit"])
     monthly = compare.monthly_rates(maxima, msi_limit=float(pick["msi_limit"]),
                                     bow_heave_limit=float(pick["bow_heave_limit"]),

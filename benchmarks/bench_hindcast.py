@@ -1,0 +1,85 @@
+"""Benchmark (issues 4 and 5): the 6-month sample hindcast with both engines, and what a planner
+does after it (new limits, the comparison with Hs thresholds, the ±10 % study, an ensemble).
+
+Prints wall times, peak memory (tracemalloc) and the cached/direct ratio measured in one run.
+
+    python benchmarks/bench_hindcast.py [--skip-direct]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from owm_panel import compare, windows
+from owm_panel.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "sample_data"
+
+
+def timed(fn):
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    out = fn()
+    dt = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    return out, dt, peak
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-direct", action="store_true", help="only the cached engine")
+    args = ap.parse_args(argv)
+    sc = Scenario.from_toml(SAMPLES / "horns_rev3_hindcast.toml")
+    met, bathy, rao = sc.load_inputs()
+    sc.engine = "cached"
+    eng, t_tables, _ = timed(lambda: sc.make_engine(rao))
+    print(f"cached engine tables: {t_tables:.1f} s (built once per vessel, kept on disk)")
+
+    res, t_cached, m_cached = timed(lambda: sc.run(window_grid=False))
+    n = res.trips.sizes["trip"]
+    print(f"hindcast, {n} trips × {res.trips.sizes['step']} steps of {sc.time_step_s:g} s")
+    print(f"  cached engine : {t_cached:7.2f} s, peak {m_cached:7.0f} MiB (trips + evaluation)")
+    _, t_grid, _ = timed(lambda: sc.window_grid(met, bathy, eng))
+    print(f"  window grid   : {t_grid:7.2f} s (transits departing every working hour)")
+    if not args.skip_direct:
+        sc.engine = "direct"
+        res_d, t_direct, m_direct = timed(lambda: sc.run(window_grid=False))
+        print(f"  direct engine : {t_direct:7.2f} s, peak {m_direct:7.0f} MiB")
+        print(f"  cached/direct : {t_direct / t_cached:7.1f} × faster")
+        for v in ("msi", "bow_heave"):
+            a, b = res_d.trips[v].values, res.trips[v].values
+            ok = np.isfinite(a) & (a > (1.0 if v == "msi" else 0.01))
+            rel = np.abs(b[ok] - a[ok]) / a[ok]
+            print(f"  cached vs direct {v:9s}: p99 relative difference {np.percentile(rel, 99):.2%}")
+        sc.engine = "cached"
+
+    maxima = windows.phase_maxima(res.trips)
+    crit = windows.Criteria(msi_sail_out_limit=30.0, rungs=5)
+    reps = 50
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        windows.apply_criteria(maxima, crit)
+    t_limits = (time.perf_counter() - t0) / reps
+    print(f"new limits (apply_criteria, {n} trips): {t_limits * 1e3:.1f} ms")
+
+    mx = compare.trip_maxima(res.trips)
+    _, t_sweep, _ = timed(lambda: (compare.threshold_sweep(mx), compare.calibrate(mx)))
+    print(f"threshold sweep + calibration, 81 pairs: {t_sweep:.2f} s")
+
+    fc = Scenario.from_toml(SAMPLES / "horns_rev3_forecast.toml")
+    _, t_sens, _ = timed(lambda: compare.forecast_sensitivity(fc))
+    print(f"±10 % study of the forecast (19 cases, one pass): {t_sens:.1f} s")
+    fc.ensemble_members = 20
+    _, t_ens, _ = timed(lambda: fc.run())
+    print(f"20-member ensemble of the forecast: {t_ens:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
