@@ -4,17 +4,19 @@ Two engines give the same quantities per state:
 
 - ``"direct"`` (the reference) builds, for every state and partition, the JONSWAP spectrum on
   the engine's frequency grid, the encounter frequency from the finite-depth wavenumber, the RAO
-  amplitudes interpolated in depth, speed through the water and relative heading, and integrates
+  power transfer |H|² interpolated in depth, speed through the water and relative heading, and integrates
   the response moments over the absolute frequency (physics reference §3).
 - ``"cached"`` precomputes the same moments per unit Hs over a grid of (depth, speed, heading, Tp)
   once per vessel, γ and response points, keeps them on disk keyed on their content, and
   interpolates them, using m_n ∝ Hs².
 
 Interpolation of the transfer functions (physics reference §7): point transfer functions (bow,
-seat) are formed as **complex** sums on the table nodes, where they are exact; then the
-*amplitude* of every channel is interpolated linearly in depth, speed and heading. Interpolating
-real and imaginary parts can cancel amplitude between two headings of different phase;
-interpolating amplitudes cannot, and the moments need only |H|. Outside the table the values are
+seat) are formed as **complex** sums on the table nodes, where they are exact; then the power
+transfer |H|² of every channel (the seed's "RAO" in Sm = S·RAO) is interpolated linearly in
+depth, speed and heading. Interpolating real and imaginary parts can cancel amplitude between two
+headings of different phase; interpolating |H|² cannot, the moments need nothing else, and it
+makes every response moment linear in the interpolation weights — which lets the cached engine
+reproduce the direct one exactly at the RAO nodes and between them. Outside the table the values are
 clamped to its edge and the state is flagged ``clamped``. Speeds through the water below zero
 (a current from astern faster than the vessel) are clamped to 0.
 
@@ -119,7 +121,7 @@ class SeaStates:
 
 @dataclass(frozen=True)
 class ResponseTables:
-    """RAO amplitudes of the response channels on the engine's grids (full heading circle).
+    """Power transfer |H|² of the response channels on the engine's grids (full heading circle).
 
     Attributes
     ----------
@@ -129,8 +131,8 @@ class ResponseTables:
         Table grids of the RAO database. [m], [m s⁻¹]
     heading : numpy.ndarray
         Headings over [0, 360), periodic. [°]
-    amplitude : numpy.ndarray (n_depth, n_speed, n_heading, n_channel, n_omega)
-        |H| of each channel. [m m⁻¹] or [rad m⁻¹]
+    power : numpy.ndarray (n_depth, n_speed, n_heading, n_channel, n_omega)
+        |H|² of each channel. [m² m⁻²] or [rad² m⁻²]
     channels : tuple of str
         Channel names: dofs (``"heave"``, ``"roll"``, …) and points (``"bow"``, ``"seat"``).
     msi_channels : tuple of str
@@ -143,7 +145,7 @@ class ResponseTables:
     depth: np.ndarray
     speed: np.ndarray
     heading: np.ndarray
-    amplitude: np.ndarray
+    power: np.ndarray
     channels: tuple
     msi_channels: tuple
     key: str
@@ -154,11 +156,11 @@ class ResponseTables:
         return self.moment_labels.index(f"{channel}.{moment}")
 
     @property
-    def amplitude32(self):
-        cached = self.__dict__.get("_amplitude32")
+    def power32(self):
+        cached = self.__dict__.get("_power32")
         if cached is None:
-            cached = np.ascontiguousarray(self.amplitude, dtype=np.float32)
-            object.__setattr__(self, "_amplitude32", cached)
+            cached = np.ascontiguousarray(self.power, dtype=np.float32)
+            object.__setattr__(self, "_power32", cached)
         return cached
 
 
@@ -218,7 +220,7 @@ def prepare_tables(
     points=None,
     gamma=3.3,
 ) -> ResponseTables:
-    """Channel amplitude tables of an RAO database on the engine grid, over the full circle.
+    """Channel |H|² tables of an RAO database on the engine grid, over the full circle.
 
     Parameters
     ----------
@@ -285,7 +287,7 @@ def prepare_tables(
         depth=np.asarray(rao["depth"].values, dtype=float),
         speed=np.asarray(rao["speed"].values, dtype=float),
         heading=heading,
-        amplitude=np.ascontiguousarray(amp),
+        power=np.ascontiguousarray(amp**2),
         channels=tuple(channels),
         msi_channels=tuple(msi_channels),
         key=key,
@@ -378,14 +380,14 @@ def _corner_weights(tables: ResponseTables, depth, speed, beta):
     return np.stack(idx, axis=1), np.stack(w, axis=1), cd | cs | (speed < 0)
 
 
-def _interp_amplitude(tables: ResponseTables, depth, speed, beta):
-    """Trilinear |H| per state: (n, n_channel, n_omega) float32, and a clamped flag per state.
+def _interp_power(tables: ResponseTables, depth, speed, beta):
+    """Trilinear |H|² per state: (n, n_channel, n_omega) float32, and a clamped flag per state.
 
     One gather of the 8 corners and one contraction; float32 halves the memory traffic of the
     hot path (relative round-off ~1e-7, far below the interpolation error itself).
     """
     idx, w, clamped = _corner_weights(tables, depth, speed, beta)
-    flat = tables.amplitude32.reshape(-1, *tables.amplitude32.shape[3:])
+    flat = tables.power32.reshape(-1, *tables.power32.shape[3:])
     corners = np.take(flat, idx, axis=0)
     return np.einsum("ic,icjw->ijw", w.astype(np.float32), corners, optimize=True), clamped
 
@@ -396,7 +398,7 @@ class DirectEngine:
     Parameters
     ----------
     tables : ResponseTables
-        Channel amplitude tables from :func:`prepare_tables`.
+        Channel |H|² tables from :func:`prepare_tables`.
     chunk : int
         States per vectorised block (bounds memory: ~ chunk × channels × n_omega × 8 bytes × 3).
     """
@@ -450,11 +452,11 @@ class DirectEngine:
                 continue
             idx = np.nonzero(live)[0]
             s = spectra.jonswap(om, hs[idx, p, None], tp[idx, p, None], t.gamma)
-            amp, cl = _interp_amplitude(t, depth[idx], speed[idx], beta[idx, p])
+            power, cl = _interp_power(t, depth[idx], speed[idx], beta[idx, p])
             clamped[idx] |= cl
             we = np.abs(om - k[idx] * (uc[idx] * np.cos(np.deg2rad(beta[idx, p])))[:, None])
             we = we.astype(np.float32)
-            e = (s * self._w).astype(np.float32)[:, None, :] * (amp * amp)  # (i, nch, nω)
+            e = (s * self._w).astype(np.float32)[:, None, :] * power  # (i, nch, nω)
             res[idx[:, None], self._m0_cols] += e.sum(axis=-1)
             if self._msi_idx:
                 we2 = we * we
@@ -489,8 +491,8 @@ def _atomic_save_npz(path: Path, **arrays):
         raise
 
 
-#: Default Tp grid of the cached tables [s], log-spaced.
-TABLE_TP = np.geomspace(1.5, 25.0, 96)
+#: Default Tp grid of the cached tables [s], log-spaced (1.6 % steps); outside it: clamped, flagged.
+TABLE_TP = np.geomspace(0.8, 30.0, 224)
 #: Grids of the W_f-weighted acceleration table (MSDV only): heading step [°] and speed spacing
 #: [m/s] fine at low speed, where following seas fold the encounter frequency through zero.
 WF_HEADING_STEP = 2.5
@@ -563,10 +565,10 @@ class CachedEngine:
     Parameters
     ----------
     tables : ResponseTables
-        Channel amplitude tables from :func:`prepare_tables`.
+        Channel |H|² tables from :func:`prepare_tables`.
     depth, speed, heading, tp : array-like, optional
-        Table grids. Default: 16 depths spaced geometrically over the RAO depth range, the RAO
-        speeds with midpoints, the RAO headings refined four times, :data:`TABLE_TP`.
+        Table grids. Default: 16 depths spaced geometrically over the RAO depth range (for the
+        dispersion relation), the RAO's own speeds and headings, :data:`TABLE_TP`.
         [m], [m s⁻¹], [°], [s]
     cache : bool or path
         Keep the tables on disk (default folder ``$OWM_PANEL_CACHE`` or ``~/.cache/owm_panel``),
@@ -578,9 +580,9 @@ class CachedEngine:
     Moments of a partition scale exactly with Hs², so a table per unit Hs holds every sea
     state, and the partitions' moments add. The Doppler factor enters the even moments as a
     polynomial in x = U cos β (see ``_PARTIALS``): the tables hold the partial moments
-    ∫ωᵃkᵇ|H|²S dω, which vary with speed and heading only through the RAO amplitudes, and m2 and
-    m4 are rebuilt exactly for each state's x. The only approximation left is the linear
-    interpolation of the partial moments between table nodes (in ln Tp for the period). The
+    ∫ωᵃkᵇ|H|²S dω, which vary with speed and heading only through |H|² — linearly in the
+    interpolation weights — and m2 and m4 are rebuilt exactly for each state's x. What is left
+    is the interpolation in ln Tp and in depth (through the dispersion relation). The
     W_f-weighted acceleration (MSDV) has no such expansion: its ratio to m4 (the effective
     |W_f|², between 0 and ~1) is tabulated on a finer (speed, heading) grid and multiplies the
     exact m4.
@@ -596,11 +598,10 @@ class CachedEngine:
             np.asarray(depth, dtype=float) if depth is not None
             else (np.geomspace(d[0], d[-1], 16) if d.size > 1 and d[0] > 0 else d)
         )
-        self.speed = np.asarray(speed, dtype=float) if speed is not None else _refine(
-            tables.speed, 2)
-        h = tables.heading
-        self.heading = np.asarray(heading, dtype=float) if heading is not None else (
-            _refine(np.concatenate([h, [360.0]]), 4)[:-1])
+        # |H|² is linear in the interpolation weights, so on the RAO's own speed and heading
+        # nodes the partial moments interpolate exactly as the direct engine does
+        self.speed = tables.speed if speed is None else np.asarray(speed, dtype=float)
+        self.heading = tables.heading if heading is None else np.asarray(heading, dtype=float)
         self.tp = np.asarray(TABLE_TP if tp is None else tp, dtype=float)
         self.wf_speed = _speed_grid(tables.speed, WF_SPEED_STEP)
         # the effective |W_f|² hardly depends on depth: a few depths suffice
@@ -657,17 +658,17 @@ class CachedEngine:
         steps = self.depth.size * self.speed.size + self.wf_depth.size * self.wf_speed.size
         done = 0
 
-        def amplitudes(d, u, headings):
+        def powers(d, u, headings):
             n = headings.size
-            amp, _ = _interp_amplitude(t, np.full(n, d), np.full(n, u), headings)
-            return amp.astype(float)  # (n_heading, nch, nω)
+            power, _ = _interp_power(t, np.full(n, d), np.full(n, u), headings)
+            return power.astype(float)  # (n_heading, nch, nω)
 
         for i, (d, k) in enumerate(zip(self.depth, _DispersionTable(om)(self.depth),
                                        strict=True)):
-            powers = np.stack([om**a * k**b for a, b in _PARTIALS[1:]])
+            kernels = np.stack([om**a * k**b for a, b in _PARTIALS[1:]])
             for j, u in enumerate(self.speed):
-                a2 = amplitudes(d, u, self.heading) ** 2
-                g = np.concatenate([a2] + [a2[:, c, None, :] * powers for c in msi_idx], axis=1)
+                a2 = powers(d, u, self.heading)
+                g = np.concatenate([a2] + [a2[:, c, None, :] * kernels for c in msi_idx], axis=1)
                 partial[i, j] = np.einsum("tw,hqw->htq", spec, g, optimize=True)
                 done += 1
                 if progress is not None:
@@ -677,7 +678,7 @@ class CachedEngine:
                                        strict=True)):
             for j, u in enumerate(self.wf_speed):
                 we = np.abs(om[None, :] - k[None, :] * (u * cos_b)[:, None])
-                g = amplitudes(d, u, self.wf_heading)[:, msi_idx] ** 2 * (we**4)[:, None, :]
+                g = powers(d, u, self.wf_heading)[:, msi_idx] * (we**4)[:, None, :]
                 m4 = np.einsum("tw,hqw->htq", spec, g, optimize=True)
                 m4w = np.einsum(
                     "tw,hqw->htq", spec, g * _wf2(we / (2.0 * np.pi))[:, None, :], optimize=True)

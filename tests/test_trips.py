@@ -113,8 +113,9 @@ def test_constant_sea_reproduces_single_state_physics(tables, direct, route):
     mb = 0.0
     for hs, tp, d in ((1.2, 5.5, 300.0), (0.6, 11.0, 330.0)):
         beta = float(spectra.relative_heading(course, d))
-        amp, _ = engine._interp_amplitude(tables, np.array([depth]), np.array([u]),
-                                          np.array([beta]))
+        power, _ = engine._interp_power(tables, np.array([depth]), np.array([u]),
+                                        np.array([beta]))
+        amp = np.sqrt(power)
         we = spectra.encounter_frequency(om, u, beta, depth)
         sp = spectra.jonswap(om, hs, tp)
         m += response.response_moments(om, sp, amp[0, 0].astype(float), we)

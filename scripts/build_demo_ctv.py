@@ -1,0 +1,77 @@
+"""Build the shipped demo CTV RAO file ``sample_data/demo_ctv.nc`` with Capytaine.
+
+Usage: ``python scripts/build_demo_ctv.py [output.nc] [--cache DIR]`` (about 6–10 min on one
+core; ``--cache`` keeps the BEM coefficients so that a rerun skips the solve), or
+``python scripts/build_demo_ctv.py --report FILE.nc`` to print the sanity figures of a table.
+The settings below are the shipped ones; ``docs/demo_ctv.md`` describes the model and its
+limits.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from owm_panel.bem import _wavenumber, build_ctv_rao
+from owm_panel.constants import DOFS, KNOT
+from owm_panel.vessel import read_rao, write_rao
+
+#: Shipped settings (physics reference §7, the seed's grid).
+DEPTHS = (5.0, 35.0)
+SPEEDS_KN = tuple(range(0, 22, 3))
+HEADINGS = tuple(np.arange(0.0, 180.1, 22.5))
+OMEGA = np.round(np.concatenate([
+    np.arange(0.15, 1.0, 0.085),  # long waves: smooth responses
+    np.arange(1.0, 4.0, 0.06),  # heave, roll, pitch resonances and hull interaction
+    np.arange(4.0, 6.001, 0.2),
+]), 4)
+MESH_RESOLUTION = 0.35  # [m]
+
+
+def main(argv=None):
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--report"]:
+        report(read_rao(argv[1]))
+        return
+    cache = None
+    if "--cache" in argv:
+        i = argv.index("--cache")
+        cache = argv[i + 1]
+        del argv[i:i + 2]
+    root = Path(__file__).resolve().parents[1]
+    out = Path(argv[0]) if argv else root / "sample_data" / "demo_ctv.nc"
+    start = time.perf_counter()
+    print(f"building demo CTV: {len(DEPTHS)} depths, {len(SPEEDS_KN)} speeds, {len(HEADINGS)} "
+          f"headings, {OMEGA.size} frequencies {OMEGA[0]}–{OMEGA[-1]} rad/s, panel size "
+          f"{MESH_RESOLUTION} m", file=sys.stderr, flush=True)
+    ds = build_ctv_rao(depths=DEPTHS, speeds_kn=SPEEDS_KN, headings=HEADINGS, omega=OMEGA,
+                       mesh_resolution=MESH_RESOLUTION, progress=True, cache_dir=cache)
+    write_rao(ds, out)
+    print(f"wrote {out} in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    report(ds)
+
+
+def report(ds):
+    """Print the physical sanity figures of the table (physics reference §7)."""
+    rao = ds["rao"]
+    omega = ds["omega"].values
+    periods = np.asarray(ds.attrs["natural_periods"]).reshape(-1, 4)
+    for (depth, t3, t4, t5) in periods:
+        k = _wavenumber(omega[0], depth)
+        head = rao.sel(depth=depth, speed=0.0, heading=180.0).isel(omega=0)
+        beam = np.abs(rao.sel(depth=depth, speed=0.0, heading=90.0).values)
+        fast = np.abs(rao.sel(depth=depth, heading=180.0).isel(speed=-1).values)
+        heave, roll = beam[DOFS.index("heave")], beam[DOFS.index("roll")]
+        print(f"depth {depth:g} m: natural periods heave/roll/pitch {t3:.2f}/{t4:.2f}/{t5:.2f} s; "
+              f"head seas U=0, ω={omega[0]}: H3 = {complex(head.sel(dof='heave')):.4f}, "
+              f"H5/(ik) = {complex(head.sel(dof='pitch')) / (1j * k):.4f}; beam seas: heave peak "
+              f"{heave.max():.3f} at ω = {omega[heave.argmax()]} rad/s, roll peak "
+              f"{np.degrees(roll.max()):.1f} °/m at ω = {omega[roll.argmax()]} rad/s; head seas "
+              f"{ds['speed'].values[-1] / KNOT:g} kn: heave peak "
+              f"{fast[DOFS.index('heave')].max():.2f} at ω = "
+              f"{omega[fast[DOFS.index('heave')].argmax()]} rad/s")
+
+
+if __name__ == "__main__":
+    main()
