@@ -57,7 +57,8 @@ def main(argv=None):
             a, b = res_d.trips[v].values, res.trips[v].values
             ok = np.isfinite(a) & (a > (1.0 if v == "msi" else 0.01))
             rel = np.abs(b[ok] - a[ok]) / a[ok]
-            print(f"  cached vs direct {v:9s}: p99 relative difference {np.percentile(rel, 99):.2%}")
+            p99 = np.percentile(rel, 99)
+            print(f"  cached vs direct {v:9s}: p99 relative difference {p99:.2%}")
         sc.engine = "cached"
 
     maxima = windows.phase_maxima(res.trips)

@@ -147,6 +147,13 @@ def _cmd_sample_data(args):
     return 0
 
 
+def _cmd_serve(args):
+    from .app.main import serve
+
+    return serve(args.scenario, port=args.port, address=args.address, show=not args.no_show,
+                 data_dir=args.data_dir)
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="owm-panel", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -178,6 +185,16 @@ def build_parser():
     s = sub.add_parser("sample-data", help="rebuild the shipped sample data")
     s.add_argument("--out", default=str(SAMPLE_DIR), help="folder (default: sample_data/)")
     s.set_defaults(func=_cmd_sample_data)
+
+    v = sub.add_parser("serve", help="open the interactive planning app in a browser")
+    v.add_argument("scenario", nargs="?", default=None,
+                   help="scenario TOML file (default: the Horns Rev 3 forecast sample)")
+    v.add_argument("--port", type=int, default=5006, help="TCP port; 0 picks a free one")
+    v.add_argument("--address", default="127.0.0.1", help="interface (default: loopback)")
+    v.add_argument("--data-dir", default=None,
+                   help="folder the app may read besides the shipped samples")
+    v.add_argument("--no-show", action="store_true", help="do not open a browser tab")
+    v.set_defaults(func=_cmd_serve)
 
     return p
 

@@ -4,8 +4,8 @@ Two engines give the same quantities per state:
 
 - ``"direct"`` (the reference) builds, for every state and partition, the JONSWAP spectrum on
   the engine's frequency grid, the encounter frequency from the finite-depth wavenumber, the RAO
-  power transfer |H|² interpolated in depth, speed through the water and relative heading, and integrates
-  the response moments over the absolute frequency (physics reference §3).
+  power transfer |H|² interpolated in depth, speed through the water and relative heading, and
+  integrates the response moments over the absolute frequency (physics reference §3).
 - ``"cached"`` precomputes the same moments per unit Hs over a grid of (depth, speed, heading, Tp)
   once per vessel, γ and response points, keeps them on disk keyed on their content, and
   interpolates them, using m_n ∝ Hs².
