@@ -196,20 +196,19 @@ def calibrate(maxima, *, msi_limits=MSI_LIMITS, bow_limits=BOW_LIMITS):
         "hs_sail_out_max", "hs_site_min", "hs_site_max", "n_candidates", "true_positive",
         "true_negative", "false_positive", "false_negative", "success_rate_motion",
         "success_rate_hs")}
+    # tie-breaks folded into one exact integer key: FP + FN, then the count miss, then i + j
+    index_sum = np.add.outer(np.arange(a.size), np.arange(b.size)).astype(float)
+    scale = float(a.size + b.size + 1)
     for p, ml in enumerate(msi_limits):
         for q, bl in enumerate(bow_limits):
             go = (m_out <= ml) & (m_op <= bl)
             c = int(go.sum())
             miss = np.abs(total - c)
-            best_miss = miss.min()
-            cand = miss <= max(1.0, best_miss)
+            cand = miss <= max(1.0, miss.min())
             tp = _cumulative(ia[go], ib[go], a.size, b.size)
             disagreement = (total - tp) + (c - tp)  # FP + FN
-            score = np.where(cand, disagreement, np.inf)
-            # ties: smallest count miss, then the lowest limits (first in index order)
-            order = np.lexsort((np.add.outer(np.arange(a.size), np.arange(b.size)).ravel(),
-                                miss.ravel(), score.ravel()))
-            i, j = np.unravel_index(order[0], total.shape)
+            key = (disagreement * (n + 2) + miss) * scale + index_sum
+            i, j = np.unravel_index(np.argmin(np.where(cand, key, np.inf)), total.shape)
             ci, cj = np.nonzero(cand)
             tpv = tp[i, j]
             res["hs_sail_out_limit"][p, q] = a[i]
