@@ -57,8 +57,9 @@ from scipy import integrate
 
 from . import spectra
 from .constants import KNOT
-from .errors import CoverageError, DataFileError, InputError
+from .errors import CoverageError, DataFileError, InputError, RouteError
 from .nomenclature import NOMENCLATURE, set_attributes
+from .route import GEOD
 
 __all__ = [
     "BATHYMETRY_SCHEMA",
@@ -69,6 +70,7 @@ __all__ = [
     "STANDARD_VARIABLES",
     "check_period",
     "check_route_in_grid",
+    "check_route_over_water",
     "coverage",
     "land_crossings",
     "open_bathymetry",
@@ -737,9 +739,10 @@ def read_owm_panel(path, *, chunks=None) -> xr.Dataset:
                           f"{', '.join(STANDARD_VARIABLES)}")  # fmt: skip
     for var in STANDARD_VARIABLES:
         expected = _canonical_unit(var)
-        if ds[var].attrs.get("units") != expected:
-            raise _fail(path, f"variable '{var}' has units '{ds[var].attrs.get('units')}'; "
-                              f"expected '{expected}'")  # fmt: skip
+        found = ds[var].attrs.get("units")
+        if found != expected:
+            words = "has no units attribute" if found is None else f"has units '{found}'"
+            raise _fail(path, f"variable '{var}' {words}; expected '{expected}'")
         allowed = {"time", "member", *_SPATIAL}
         if not set(ds[var].dims) <= allowed:
             raise _fail(path, f"variable '{var}' has dims {ds[var].dims}; expected a subset "
@@ -1460,7 +1463,21 @@ def _component_names(names: Sequence[str]) -> list[str]:
     return out
 
 
-def _multilinear(stack, shape, index, weight, *, block=1 << 14) -> np.ndarray:
+def _stencil_bad(stack, shape) -> np.ndarray:
+    """Per base cell: does its 2ᵈ interpolation stencil hold a NaN somewhere?"""
+    n_axes = len(shape)
+    strides = [int(np.prod(shape[a + 1 :])) for a in range(n_axes)]
+    step = [s if shape[a] > 1 else 0 for a, s in enumerate(strides)]
+    n_base = stack.shape[0] - sum(step)
+    bad = np.isnan(stack).any(axis=1)
+    out = bad[:n_base].copy()
+    for offset in {sum(s for s, bit in zip(step, bits, strict=True) if bit)
+                   for bits in np.ndindex(*([2] * n_axes))} - {0}:  # fmt: skip
+        out |= bad[offset : offset + n_base]
+    return out
+
+
+def _multilinear(stack, shape, index, weight, *, block=1 << 14, stencil_bad=None) -> np.ndarray:
     """Interpolate every layer of ``stack`` at the points given per axis by (index, weight).
 
     ``stack`` is the (n_cells, n_layers) C-ordered grid of ``shape`` (one entry per axis);
@@ -1482,11 +1499,8 @@ def _multilinear(stack, shape, index, weight, *, block=1 << 14) -> np.ndarray:
         writeable=False,
     )
     # cells whose 2ᵈ stencil holds a NaN somewhere: only their points need renormalising
-    bad = np.isnan(stack).any(axis=1)
-    stencil_bad = bad[:n_base].copy()
-    for offset in {sum(s for s, bit in zip(step, bits, strict=True) if bit)
-                   for bits in np.ndindex(*([2] * n_axes))} - {0}:  # fmt: skip
-        stencil_bad |= bad[offset : offset + n_base]
+    if stencil_bad is None:
+        stencil_bad = _stencil_bad(stack, shape)
     any_bad = bool(stencil_bad.any())
     n_points = index[0].size
     out = np.empty((n_points, n_layers))
@@ -1567,70 +1581,110 @@ def sample(metocean: xr.Dataset, points_time, points_lon=None, points_lat=None, 
     arithmetic is done once per axis; only the slab of times and cells the points need is
     loaded (computed if the dataset is dask-backed).
     """
-    names = _requested(metocean, variables, bathymetry is not None)
     times = _time_ns(points_time, "points_time")
     n = times.size
-    gridded = all(d in metocean.dims for d in _SPATIAL)
     lon = None if points_lon is None else _float_points(points_lon, "points_lon", n)
     lat = None if points_lat is None else _float_points(points_lat, "points_lat", n)
-    if gridded and (lon is None or lat is None):
-        raise InputError("sample: the metocean dataset is gridded; expected points_lon and "
-                         "points_lat")  # fmt: skip
-    if bathymetry is not None and (lon is None or lat is None):
-        raise InputError("sample: a bathymetry needs points_lon and points_lat")
-    _check_inside(_label(metocean, "metocean"), coverage(metocean), times,
-                  lon if gridded else None, lat if gridded else None)  # fmt: skip
-    if n == 0:
-        shape = (0,) if "member" not in metocean.dims else (metocean.sizes["member"], 0)
-        return {name: np.empty(shape) for name in names}
+    sampler = Sampler(metocean, bathymetry=bathymetry, variables=variables,
+                      window=(times, lon, lat))  # fmt: skip
+    return sampler(times, lon, lat)
 
-    needed = [v for v in STANDARD_VARIABLES if v in names]
-    if "hs" in names:
-        needed += [v for v in ("hs_sea", "hs_swell") if v not in needed]
-    if "depth" in names and "water_level" not in needed:
-        needed.append("water_level")
-    if "current_speed" in needed or "current_dir" in needed:
-        needed += [v for v in ("current_speed", "current_dir") if v not in needed]
-    base = metocean[needed]
 
-    axes = [("time", metocean["time"].values.astype("datetime64[ns]").astype(np.int64), times)]
-    if gridded:
-        axes += [("latitude", metocean["latitude"].values.astype(np.float64), lat),
-                 ("longitude", metocean["longitude"].values.astype(np.float64), lon)]  # fmt: skip
-    index, weight, slab_sel, shape = [], [], {}, []
-    for dim, coord, x in axes:
-        i, w = _axis_weights(coord, x)
-        lo = int(i.min())
-        hi = min(int(i.max()) + 2, coord.size)
-        index.append(i - lo)
-        weight.append(w)
-        slab_sel[dim] = slice(lo, hi)
-        shape.append(hi - lo)
-    slab = base.isel(slab_sel).compute()
-    lead = [d for d, _, _ in axes]
-    member = metocean.sizes.get("member", 1) if "member" in metocean.dims else None
-    stack, comp_names = _stack_layers(slab, needed, lead, dtype=_LAYER_DTYPE)
-    values = _multilinear(stack, shape, index, weight)
-    per = 1 if member is None else member
-    layers = {name: values[:, k * per : (k + 1) * per].T for k, name in enumerate(comp_names)}
+class Sampler:
+    """Repeated sampling of one metocean dataset: its interpolation layers stacked once.
 
-    out = {}
-    for var in needed:
-        if var in _DIRECTIONS:
-            out[var] = _bearing(layers[f"{var}__sin"], layers[f"{var}__cos"])
-        elif var == "current_speed":
-            out[var] = np.hypot(layers["current__u"], layers["current__v"])
-        elif var == "current_dir":
-            out[var] = _going_to(layers["current__u"], layers["current__v"])
-        else:
-            out[var] = layers[var]
-    if "hs" in names:
-        out["hs"] = np.hypot(out["hs_sea"], out["hs_swell"])
-    if bathymetry is not None:
-        out["depth"] = still_water_depth(bathymetry, lon, lat) + out["water_level"]
-    # own contiguous arrays, not views into the (points × layers) work buffer
-    return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
-            for name in names}  # fmt: skip
+    :func:`sample` builds one for the slab of times and cells its points need; a time loop
+    (agents whose speed adapts step by step) keeps one over the whole dataset and calls it every
+    step, paying the xarray work once. Same arguments, results and errors as :func:`sample`.
+
+    Parameters
+    ----------
+    metocean, bathymetry, variables :
+        As :func:`sample`.
+    window : tuple (times, lon, lat), optional
+        Load only the slab these points need; default the whole dataset (into memory).
+    """
+
+    def __init__(self, metocean: xr.Dataset, *, bathymetry=None, variables=None, window=None):
+        self.names = _requested(metocean, variables, bathymetry is not None)
+        self.gridded = all(d in metocean.dims for d in _SPATIAL)
+        self.bathymetry = bathymetry
+        self.label = _label(metocean, "metocean")
+        self.coverage = coverage(metocean)
+        self.member = metocean.sizes.get("member", 1) if "member" in metocean.dims else None
+        names = self.names
+        needed = [v for v in STANDARD_VARIABLES if v in names]
+        if "hs" in names:
+            needed += [v for v in ("hs_sea", "hs_swell") if v not in needed]
+        if "depth" in names and "water_level" not in needed:
+            needed.append("water_level")
+        if "current_speed" in needed or "current_dir" in needed:
+            needed += [v for v in ("current_speed", "current_dir") if v not in needed]
+        self.needed = needed
+        coords = [("time", metocean["time"].values.astype("datetime64[ns]").astype(np.int64))]
+        if self.gridded:
+            coords += [("latitude", metocean["latitude"].values.astype(np.float64)),
+                       ("longitude", metocean["longitude"].values.astype(np.float64))]
+        sel = {}
+        if window is not None and window[0].size:
+            times, lon, lat = window
+            self._check(times, lon, lat)
+            for (dim, coord), x in zip(coords, (times, lat, lon), strict=False):
+                i, _ = _axis_weights(coord, x)
+                sel[dim] = slice(int(i.min()), min(int(i.max()) + 2, coord.size))
+        self.coords = [(dim, coord[sel.get(dim, slice(None))]) for dim, coord in coords]
+        self.shape = [c.size for _, c in self.coords]
+        slab = metocean[needed].isel(sel).compute()
+        self.stack, self.layer_names = _stack_layers(slab, needed, [d for d, _ in self.coords],
+                                                     dtype=_LAYER_DTYPE)  # fmt: skip
+        self.stencil_bad = _stencil_bad(self.stack, self.shape)
+
+    def _check(self, times, lon, lat):
+        if self.gridded and (lon is None or lat is None):
+            raise InputError("sample: the metocean dataset is gridded; expected points_lon and "
+                             "points_lat")  # fmt: skip
+        if self.bathymetry is not None and (lon is None or lat is None):
+            raise InputError("sample: a bathymetry needs points_lon and points_lat")
+        _check_inside(self.label, self.coverage, times, lon if self.gridded else None,
+                      lat if self.gridded else None)  # fmt: skip
+
+    def __call__(self, points_time, points_lon=None, points_lat=None) -> dict:
+        times = _time_ns(points_time, "points_time")
+        n = times.size
+        lon = None if points_lon is None else _float_points(points_lon, "points_lon", n)
+        lat = None if points_lat is None else _float_points(points_lat, "points_lat", n)
+        self._check(times, lon, lat)
+        names, member = self.names, self.member
+        if n == 0:
+            shape = (0,) if member is None else (member, 0)
+            return {name: np.empty(shape) for name in names}
+        index, weight = [], []
+        for (_, coord), x in zip(self.coords, (times, lat, lon), strict=False):
+            i, w = _axis_weights(coord, x)
+            index.append(i)
+            weight.append(w)
+        values = _multilinear(self.stack, self.shape, index, weight,
+                              stencil_bad=self.stencil_bad)  # fmt: skip
+        per = 1 if member is None else member
+        layers = {name: values[:, k * per : (k + 1) * per].T
+                  for k, name in enumerate(self.layer_names)}  # fmt: skip
+        out = {}
+        for var in self.needed:
+            if var in _DIRECTIONS:
+                out[var] = _bearing(layers[f"{var}__sin"], layers[f"{var}__cos"])
+            elif var == "current_speed":
+                out[var] = np.hypot(layers["current__u"], layers["current__v"])
+            elif var == "current_dir":
+                out[var] = _going_to(layers["current__u"], layers["current__v"])
+            else:
+                out[var] = layers[var]
+        if "hs" in names:
+            out["hs"] = np.hypot(out["hs_sea"], out["hs_swell"])
+        if self.bathymetry is not None:
+            out["depth"] = still_water_depth(self.bathymetry, lon, lat) + out["water_level"]
+        # own contiguous arrays, not views into the (points × layers) work buffer
+        return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
+                for name in names}  # fmt: skip
 
 
 def _requested(metocean: xr.Dataset, variables, with_depth: bool) -> list[str]:
@@ -1710,6 +1764,54 @@ def land_crossings(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:
     """
     depth = still_water_depth(bathymetry, lon, lat)
     return ~(depth > 0.0)
+
+
+def check_route_over_water(bathymetry: xr.Dataset, route, *, label: str = "route",
+                           spacing_m: float = 50.0) -> None:
+    """Raise :class:`RouteError` at the first point of a route over land or without depth.
+
+    Parameters
+    ----------
+    bathymetry : xarray.Dataset
+        Grid from :func:`open_bathymetry`.
+    route : owm_panel.route.Route
+        Waypoints; every leg is checked along its geodesic every ``spacing_m`` metres.
+    label : str, default "route"
+        Words naming the route in the message (e.g. the scenario and its key).
+    spacing_m : float, default 50
+        Distance between checked points, finer than the sample grids (≥ 130 m). [m]
+
+    Notes
+    -----
+    Still water only (depth > 0 below mean sea level): a flat that dries at low water is
+    caught per state during the simulation. NaN (no bathymetry data) is not water: it would
+    make every state there unknown, so it is refused up front, with its place.
+    """
+    lons, lats, legs = [], [], []
+    for i, d in enumerate(route.leg_lengths):
+        n = max(int(np.ceil(d / spacing_m)), 1)
+        inner = GEOD.npts(route.lon[i], route.lat[i], route.lon[i + 1], route.lat[i + 1], n - 1)
+        pts = [(route.lon[i], route.lat[i]), *inner, (route.lon[i + 1], route.lat[i + 1])]
+        lons += [p[0] for p in pts]
+        lats += [p[1] for p in pts]
+        legs += [i] * len(pts)
+    lon, lat = np.asarray(lons, dtype=float), np.asarray(lats, dtype=float)
+    check_route_in_grid(bathymetry, lon, lat, label=label)
+    depth = still_water_depth(bathymetry, lon, lat)
+    bad = ~(depth > 0.0)
+    if not bad.any():
+        return
+    k = int(np.argmax(bad))
+    i = legs[k]
+    leg = (f"{label} leg {i} from ({route.lon[i]:g}, {route.lat[i]:g}) to "
+           f"({route.lon[i + 1]:g}, {route.lat[i + 1]:g})")
+    at = f"({lon[k]:.4f}° E, {lat[k]:.4f}° N)"
+    name = Path(bathymetry.attrs.get("source_file", "<memory>")).name
+    if np.isnan(depth[k]):
+        raise RouteError(f"{leg} has no depth at {at} in bathymetry file '{name}' (NaN); "
+                         "expected water all along the route")
+    raise RouteError(f"{leg} crosses land at {at}: still-water depth {depth[k]:.2f} m in "
+                     f"bathymetry file '{name}'; expected water all along the route")
 
 
 def check_route_in_grid(dataset: xr.Dataset, lon, lat, *, label: str = "route") -> None:

@@ -168,6 +168,47 @@ class Route:
         dist = (tau - start) * np.asarray(self.speeds_kn)[leg] * KNOT
         return leg, np.minimum(dist, self.leg_lengths[leg])
 
+    def at_distance(self, distance):
+        """Position, course and leg speed after ``distance`` metres along the route (clamped).
+
+        Returns ``(lon, lat, course, planned_speed, leg)``; the speed is the leg's planned speed
+        over ground [m s⁻¹]. Agents whose speed is adapted advance by distance, not by time.
+        """
+        d = np.clip(np.asarray(distance, dtype=float), 0.0, self.length)
+        ends = np.cumsum(self.leg_lengths)
+        leg = np.minimum(np.searchsorted(ends, d, side="right"), len(ends) - 1)
+        into = d - np.concatenate([[0.0], ends[:-1]])[leg]
+        az0, _ = self._legs
+        lon, lat, back = GEOD.fwd(np.asarray(self.lon)[leg], np.asarray(self.lat)[leg], az0[leg],
+                                  np.minimum(into, self.leg_lengths[leg]))  # fmt: skip
+        course = np.mod(np.asarray(back, dtype=float) + 180.0, 360.0)
+        return (np.asarray(lon, dtype=float), np.asarray(lat, dtype=float), course,
+                np.asarray(self.speeds_kn)[leg] * KNOT, leg)
+
+    def advance(self, distance, dt, *, factor=1.0, floor=0.0):
+        """Distance along the route after sailing ``dt`` seconds from ``distance``.
+
+        Each leg is sailed at ``max(factor × its planned speed, min(floor, planned))``, so a leg
+        change inside the step is followed exactly (with ``factor = 1`` this is the closed form
+        of :meth:`along_track`). [m]
+        """
+        d = np.asarray(distance, dtype=float).copy()
+        left = np.broadcast_to(np.asarray(dt, dtype=float), d.shape).copy()
+        factor = np.broadcast_to(np.asarray(factor, dtype=float), d.shape)
+        ends = np.cumsum(self.leg_lengths)
+        plan = np.asarray(self.speeds_kn) * KNOT
+        for _ in range(len(ends) + 1):
+            going = (left > 1e-12) & (d < self.length - 1e-9)
+            if not going.any():
+                break
+            leg = np.minimum(np.searchsorted(ends, d, side="right"), len(ends) - 1)
+            v = np.maximum(factor * plan[leg], np.minimum(floor, plan[leg]))
+            to_end = (ends[leg] - d) / v
+            step = np.where(going, np.minimum(left, to_end), 0.0)
+            d = np.where(going, np.where(step >= to_end, ends[leg], d + v * step), d)
+            left = left - step
+        return np.minimum(d, self.length)
+
     def track(self, tau) -> Track:
         """Position, course and speed over ground at the times ``tau`` since departure.
 

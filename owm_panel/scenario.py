@@ -26,7 +26,7 @@ import xarray as xr
 from . import __version__, engine, metocean, vessel, windows
 from .errors import DataFileError, InputError, OwmError, ScenarioError
 from .route import Route
-from .trips import Timeline, evaluate_agents, simulate_trips
+from .trips import SpeedRule, Timeline, evaluate_agents, simulate_adaptive, simulate_trips
 
 __all__ = ["FIELDS", "Results", "Scenario", "load_results", "write_groups"]
 
@@ -36,6 +36,7 @@ FIELDS = {
     "data.metocean": ("metocean", "path(s)"),
     "data.bathymetry": ("bathymetry", "path"),
     "data.vessel": ("vessel", "path"),
+    "data.vessels": ("vessels", "paths, one per vessel of a fleet"),
     "data.ensemble_members": ("ensemble_members", "members; 0 = deterministic"),
     "data.ensemble_seed": ("ensemble_seed", ""),
     "route.out": ("route_out", "[[lon °E, lat °N, speed kn], …]"),
@@ -54,10 +55,18 @@ FIELDS = {
     "criteria.rung_spacing": ("rung_spacing", "m"),
     "criteria.rungs": ("rungs", ""),
     "criteria.require_sail_in": ("require_sail_in", ""),
+    "adaptation.target": ("adapt_target", ""),
+    "adaptation.limit": ("adapt_limit", "% (msi) or m/s^1.5 (msdv)"),
+    "adaptation.floor_kn": ("adapt_floor_kn", "kn"),
+    "adaptation.levels": ("adapt_levels", ""),
+    "adaptation.phases": ("adapt_phases", ""),
     "engine.name": ("engine", ""),
     "engine.msi_measure": ("msi_measure", ""),
     "engine.msi_point": ("msi_point", ""),
     "engine.gamma": ("gamma", ""),
+    "farm.layout": ("farm_layout", "path of a CSV with longitude, latitude columns"),
+    "farm.sites": ("farm_sites", "site ids of the layout"),
+    "farm.speed_kn": ("farm_speed_kn", "kn"),
 }
 
 
@@ -98,12 +107,32 @@ class Scenario(param.Parameterized):
     rungs = param.Integer(default=4, bounds=(2, 20),
                           doc="Rungs the bow may cover; limit = (rungs − 1) × spacing")
     require_sail_in = param.Boolean(default=True, doc="The sail-in criterion is required")
+    adapt_target = param.Selector(default="none", objects=["none", "msi", "msdv"], doc=(
+        "Speed adaptation: slow down while the MSI (or the projected MSDV) would exceed the "
+        "target; 'none' sails the planned speeds (the seed)"))
+    adapt_limit = param.Number(default=25.0, bounds=(0.0, None), inclusive_bounds=(False, True),
+                               doc="Comfort target of the speed rule [% or m/s^1.5]")
+    adapt_floor_kn = param.Number(default=8.0, bounds=(0.5, 60.0),
+                                  doc="Lowest speed the rule may choose [kn]")
+    adapt_levels = param.Integer(default=6, bounds=(2, 50), doc="Candidate speeds per step")
+    adapt_phases = param.List(default=["sail-out"], item_type=str,
+                              doc="Transits the rule applies to: sail-out, sail-in")
     engine = param.Selector(default="cached", objects=["cached", "direct"], doc="Engine")
     msi_measure = param.Selector(default="mean_abs", objects=["mean_abs", "rms", "seed"],
                                  doc="MSI acceleration measure; 'seed' reproduces the paper")
     msi_point = param.Selector(default="heave", objects=["heave", "seat"],
                                doc="Where the MSI is evaluated: reference point or seat")
     gamma = param.Number(default=3.3, bounds=(1.0, 10.0), doc="JONSWAP peak enhancement γ")
+    # farms and fleets (owm_panel.runs): None keeps the single site and vessel
+    vessels = param.List(default=None, item_type=str, allow_None=True,
+                         doc="RAO files of a fleet; results gain a vessel dim (owm_panel.runs)")
+    farm_layout = param.String(default=None, allow_None=True, doc=(
+        "Farm layout CSV (longitude, latitude columns): every turbine is a site, reached by "
+        "route.out (ending at the farm) plus the in-farm leg; results gain a site dim"))
+    farm_sites = param.List(default=None, item_type=str, allow_None=True,
+                            doc="Site ids of the layout to visit (default: every turbine)")
+    farm_speed_kn = param.Number(default=None, bounds=(0.5, 60.0), allow_None=True,
+                                 doc="Speed of the in-farm leg (default: the last leg's) [kn]")
 
     # --- file I/O -----------------------------------------------------------------------
     @classmethod
@@ -150,8 +179,9 @@ class Scenario(param.Parameterized):
                     raise ScenarioError(
                         f"scenario '{source}': '{key}' = {v!r}; expected a date YYYY-MM-DD"
                     ) from None
-            if name == "working_hours" and isinstance(v, list):
-                v = tuple(float(x) for x in v)
+            if name == "working_hours" and isinstance(v, list) and all(
+                    isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+                v = tuple(float(x) for x in v)  # anything else is refused below, by key
             values[name] = v
         sc = cls(base_dir=values.pop("base_dir"))
         keys = {name: key for key, (name, _) in FIELDS.items()}
@@ -202,7 +232,7 @@ class Scenario(param.Parameterized):
         if not self.metocean:
             fail("data.metocean", "is empty; expected at least one metocean file")
         for key, name in (("data.bathymetry", "bathymetry"), ("data.vessel", "vessel")):
-            if not getattr(self, name):
+            if not getattr(self, name) and not (name == "vessel" and self.vessels):
                 fail(key, "is empty; expected a file path")
         for key, name in (("route.out", "route_out"), ("route.back", "route_back")):
             pts = getattr(self, name)
@@ -238,6 +268,10 @@ class Scenario(param.Parameterized):
                 fail("route.landings", f"contains {o}; expected orientations in [0, 360) °")
         if not self.landings:
             fail("route.landings", "is empty; expected at least one orientation [°]")
+        try:
+            self.speed_rule()
+        except OwmError as exc:
+            fail("adaptation", f"is invalid: {exc}")
 
     # --- derived inputs -----------------------------------------------------------------
     def path(self, p) -> Path:
@@ -314,19 +348,29 @@ class Scenario(param.Parameterized):
             met = forecast_ensemble(met, members=self.ensemble_members,
                                     rng=np.random.default_rng(self.ensemble_seed))
         out, back = self.routes()
+        # land or no depth on the track: refused up front, naming the leg and the place
+        checked = [("route.out", out)] + ([("route.back", back)] if self.route_back else [])
+        for key, route in checked:
+            metocean.check_route_over_water(bathy, route, label=f"scenario '{self.title}': "
+                                                                f"'{key}'")
         metocean.check_period(
             met, np.datetime64(self.departures()[0]),
             np.datetime64(self.departures()[-1])
             + np.timedelta64(int(self.max_time_at_sea_hours * 3600), "s"),
         )
         eng = self.make_engine(rao)
-        trips = simulate_trips(
-            met, bathy, eng, route_out=out, route_in=back, departures=self.departures(),
+        common = dict(
+            route_out=out, route_in=back, departures=self.departures(),
             operation_s=self.operation_hours * 3600.0, time_step_s=self.time_step_s,
             landings=tuple(self.landings), measure=self.msi_measure, msi_channel=self.msi_point,
             scenario_text=self.to_toml(), progress=progress,
         )
-        evaluated = _per_member(trips, lambda t: windows.evaluate_trips(t, self.criteria()))
+        rule = self.speed_rule()
+        if rule is None:
+            trips = simulate_trips(met, bathy, eng, **common)
+        else:
+            trips = simulate_adaptive(met, bathy, eng, rule=rule, **common)
+        evaluated = _per_member(trips, lambda t: self._judge(t))
         comps = self.components(met, bathy, eng) if window_grid else None
         grid = comps.grid(self.criteria()) if comps is not None else None
         return Results(scenario=self, trips=evaluated, grid=grid, components=comps)
@@ -374,6 +418,27 @@ class Scenario(param.Parameterized):
             sail_out_s=out.duration, sail_in_s=back.duration, time_step_s=step,
             site_lon=site_lon, site_lat=site_lat, window_hours=hours,
         )
+
+    def speed_rule(self):
+        """The scenario's :class:`~owm_panel.trips.SpeedRule`, or None without adaptation."""
+        if self.adapt_target == "none":
+            return None
+        return SpeedRule(target=self.adapt_target, limit=self.adapt_limit,
+                         floor_kn=self.adapt_floor_kn, levels=self.adapt_levels,
+                         phases=tuple(self.adapt_phases))  # fmt: skip
+
+    def _judge(self, trips):
+        """Per-trip criteria, plus the time at sea: with adapted speeds a trip may come back
+        later than planned, and one longer than ``max_time_at_sea_hours`` is not feasible."""
+        ev = windows.evaluate_trips(trips, self.criteria())
+        steps = (trips["time"] - trips["departure"]).where(trips["phase"] >= 0)
+        hours = steps.max("step") / np.timedelta64(1, "h")
+        ev["time_at_sea"] = hours.astype(float)
+        ev["time_at_sea"].attrs.update(long_name="time from departure to the return", units="h")
+        over = ev["time_at_sea"] > self.max_time_at_sea_hours + 1e-9
+        ev["feasible"] = ev["feasible"] & ~over
+        ev["over_time_at_sea"] = over
+        return ev
 
     def window_grid(self, met, bathy, eng, *, components=None):
         """The seed's Figure 10: per day × working hour, bow heave at the site and the maximum
@@ -528,7 +593,7 @@ def _expected(p, unit):
         return f"{kind} in {'[' if inc[0] else '('}{lo:g}, {hi:g}{']' if inc[1] else ')'}{u}"
     if isinstance(p, param.Range):
         lo, hi = p.bounds
-        return f"[first, last] within [{lo:g}, {hi:g}]{u}"
+        return f"{unit or '[first, last]'} within [{lo:g}, {hi:g}]"
     if isinstance(p, param.List):
         return f"a list{u}"
     if isinstance(p, param.CalendarDate):
@@ -607,16 +672,23 @@ class Results:
 def write_groups(path, groups):
     """Write ``{group: dataset}`` ("/" is the root) to one NetCDF file via a temporary name."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise DataFileError(f"output file '{path}': cannot be written ({exc.strerror}); "
+                            "expected a writable file path") from None
     os.close(fd)
     try:
         for i, (group, ds) in enumerate(groups.items()):
             _for_netcdf(ds).to_netcdf(tmp, mode="w" if i == 0 else "a",
                                       group=None if group == "/" else group)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):  # e.g. the path is a folder; the disk is full
+            raise DataFileError(f"output file '{path}': cannot be written ({exc.strerror}); "
+                                "expected a writable file path") from None
         raise
     return path
 

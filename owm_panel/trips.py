@@ -26,11 +26,20 @@ import numpy as np
 import xarray as xr
 
 from . import __version__, engine, metocean, spectra
+from .constants import KNOT
 from .errors import InputError, RouteError
 from .nomenclature import set_attributes
 from .route import Route
 
-__all__ = ["PHASES", "Timeline", "evaluate_agents", "simulate_trips", "trip_timeline"]
+__all__ = [
+    "PHASES",
+    "SpeedRule",
+    "Timeline",
+    "evaluate_agents",
+    "simulate_adaptive",
+    "simulate_trips",
+    "trip_timeline",
+]
 
 #: Phase codes of the ``phase`` variable.
 PHASES = {"sail-out": 0, "operation": 1, "sail-in": 2, "not at sea": -1}
@@ -108,8 +117,9 @@ def trip_timeline(route_out: Route, route_in: Route, *, operation_s, time_step_s
     back = route_in.track(tau - t_site)
     at_site = phase == 1
     inbound = phase == 2
-    lon = np.where(inbound, back.lon, out.lon)
-    lat = np.where(inbound, back.lat, out.lat)
+    # at the site: exactly the site waypoint (so these states coincide with the site series)
+    lon = np.where(inbound, back.lon, np.where(at_site, route_out.lon[-1], out.lon))
+    lat = np.where(inbound, back.lat, np.where(at_site, route_out.lat[-1], out.lat))
     course = np.where(inbound, back.course, np.where(at_site, site_heading % 360.0, out.course))
     speed = np.where(inbound, back.speed, np.where(at_site, 0.0, out.speed))
     return Timeline(*(a[None, :] for a in (tau, lon, lat, course, speed, phase)))
@@ -166,12 +176,32 @@ def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, meas
                      msi_channel, spreading, progress):
     """:func:`evaluate_agents` on flat arrays of distinct points."""
     got = metocean.sample(met, times, lon, lat, bathymetry=bathymetry)
-    shape = got["hs_sea"].shape
+    dry = np.nan_to_num(got["depth"], nan=1.0) <= 0
+    if dry.any():
+        i = int(np.argmax(dry)) % lon.size
+        raise RouteError(
+            f"{int(dry.sum())} state(s) with water depth ≤ 0 m (first at {lon[i]:.4f}° E, "
+            f"{lat[i]:.4f}° N, {np.datetime_as_string(times[i], unit='m')}): the track crosses "
+            "land or a drying flat at low water"
+        )
+    return _respond(got, eng, course, sog, measure=measure, msi_channel=msi_channel,
+                    spreading=spreading, progress=progress)
+
+
+def _respond(got, eng, course, sog, *, measure, msi_channel, spreading, progress=None):
+    """Responses of sampled metocean states for a vessel on ``course`` at ``sog``.
+
+    ``got`` holds arrays (…, n) from :func:`owm_panel.metocean.sample`; ``course`` and ``sog``
+    broadcast against them (an extra leading axis of candidate speeds is allowed).
+    """
+    shape = np.broadcast_shapes(got["hs_sea"].shape, np.shape(sog), np.shape(course))
+    got = {k: np.broadcast_to(v, shape) for k, v in got.items()}
+    course = np.broadcast_to(course, shape)
     psi = np.deg2rad(course)
     cur = np.deg2rad(got["current_dir"])
     # current (going-to) projected on the course, so U = SOG − current·ê_course
     along = got["current_speed"] * (np.sin(cur) * np.sin(psi) + np.cos(cur) * np.cos(psi))
-    stw = sog - along
+    stw = np.broadcast_to(sog - along, shape)
     beta = np.stack(
         [spectra.relative_heading(course, got["dir_sea"]),
          spectra.relative_heading(course, got["dir_swell"])], axis=-1,
@@ -180,17 +210,9 @@ def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, meas
         hs=np.stack([got["hs_sea"], got["hs_swell"]], axis=-1).reshape(-1, 2),
         tp=np.stack([got["tp_sea"], got["tp_swell"]], axis=-1).reshape(-1, 2),
         beta=beta.reshape(-1, 2),
-        speed=np.broadcast_to(stw, shape).ravel(),
+        speed=stw.ravel(),
         depth=got["depth"].ravel(),
     )
-    dry = np.nan_to_num(states.depth, nan=1.0) <= 0
-    if dry.any():
-        i = int(np.argmax(dry)) % lon.size
-        raise RouteError(
-            f"{int(dry.sum())} state(s) with water depth ≤ 0 m (first at {lon[i]:.4f}° E, "
-            f"{lat[i]:.4f}° N, {np.datetime_as_string(times[i], unit='m')}): the track crosses "
-            "land or a drying flat at low water"
-        )
     if spreading is not None:
         offsets, weights = spectra.cos2s_weights(*spreading)
         states = states.spread(offsets, weights)
@@ -199,7 +221,7 @@ def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, meas
                                     msi_channel=msi_channel)  # fmt: skip
     out = dict(got)
     out["hs"] = spectra.hs_total(got["hs_sea"], got["hs_swell"])
-    out["speed_through_water"] = np.broadcast_to(stw, shape)
+    out["speed_through_water"] = stw
     for k, v in summary.items():
         out[k] = v.reshape(shape)
     out["rao_clamped"] = clamped.reshape(shape)
@@ -295,25 +317,44 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
             for k, v in r.items():
                 full = res[k][..., site]
                 res[k][..., site] = np.where(pick, v, full)
-    dims = ("trip", "step")
-    lead = res["bow"].shape[:-2]
-    ldims = ("member",) * len(lead)
     tau = np.broadcast_to(tl.tau, (dep.size, tl.n_step))
-    phase = np.broadcast_to(tl.phase, (dep.size, tl.n_step)).astype(np.int8)
-    tau_ns = (tau * 1e9).round().astype("timedelta64[ns]")
-    course = np.broadcast_to(tl.course, tau.shape).copy()
+    course = np.broadcast_to(tl.course, tau.shape)
     if len(headings) > 1:
         hsel = np.asarray(headings)[chosen]
         course = np.where(site, hsel[..., None], np.broadcast_to(course, (*hsel.shape, tl.n_step)))
+    kin = {"tau": tau, "phase": tl.phase, "lon": tl.lon, "lat": tl.lat, "course": course,
+           "speed_over_ground": tl.speed}
+    attrs = {"engine": eng.name, "msi_measure": measure, "msi_channel": msi_channel,
+             "time_step_s": float(time_step_s), "operation_s": float(operation_s),
+             "sail_out_s": route_out.duration, "sail_in_s": route_in.duration,
+             "scenario": scenario_text}
+    return _trips_dataset(dep, kin, res, np.asarray(landings)[chosen], attrs)
+
+
+def _trips_dataset(dep, kin, res, landing, attrs):
+    """The trips/1 dataset from per-(trip, step) kinematics ``kin`` and responses ``res``."""
+    dims = ("trip", "step")
+    n_step = kin["tau"].shape[-1]
+    lead = res["bow"].shape[:-2]
+    ldims = ("member",) * len(lead)
+    shape = (dep.size, n_step)
+    tau = np.broadcast_to(kin["tau"], shape)
+    phase = np.broadcast_to(kin["phase"], shape).astype(np.int8)
+    tau_ns = np.where(phase >= 0, np.nan_to_num(tau) * 1e9, 0).round().astype("timedelta64[ns]")
+    time = np.where(phase >= 0, dep[:, None] + tau_ns, np.datetime64("NaT", "ns"))
+    course = kin["course"]
     data = {
-        "time": (dims, dep[:, None] + tau_ns),
+        "time": (dims, time),
         "phase": (dims, phase),
-        "lon": (dims, np.broadcast_to(tl.lon, tau.shape)),
-        "lat": (dims, np.broadcast_to(tl.lat, tau.shape)),
-        "course": (ldims + dims if course.ndim > 2 else dims, course),
-        "speed_over_ground": (dims, np.broadcast_to(tl.speed, tau.shape)),
-        "landing": ((*ldims, "trip"), np.asarray(landings)[chosen]),
+        "lon": (dims, np.broadcast_to(kin["lon"], shape)),
+        "lat": (dims, np.broadcast_to(kin["lat"], shape)),
+        "course": (ldims + dims if np.ndim(course) > 2 else dims, np.broadcast_to(
+            course, (*lead, *shape) if np.ndim(course) > 2 else shape)),
+        "speed_over_ground": (dims, np.broadcast_to(kin["speed_over_ground"], shape)),
+        "landing": ((*ldims, "trip"), landing),
     }
+    if "planned_speed" in kin:
+        data["planned_speed"] = (dims, kin["planned_speed"])
     for k in (*_METOCEAN, "hs", "depth", "speed_through_water", "msi", "frequency_msi",
               "acceleration_msi", "msi_out_of_range", "rao_clamped", "state_unknown"):
         data[k] = (ldims + dims, res[k])
@@ -321,23 +362,12 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
     for ch in ("heave", "roll", "pitch"):
         if ch in res:
             data[ch] = (ldims + dims, res[ch])
-    data["msdv"] = (ldims + dims, _dose(res["weighted_rms"], phase, tau))
+    data["msdv"] = (ldims + dims, _dose(res["weighted_rms"], phase, np.nan_to_num(tau)))
     ds = xr.Dataset(
         data,
         coords={"departure": ("trip", dep), "trip": np.arange(dep.size),
-                "step": np.arange(tl.n_step)},
-        attrs={
-            "owm_panel_schema": "trips/1",
-            "owm_panel_version": __version__,
-            "engine": eng.name,
-            "msi_measure": measure,
-            "msi_channel": msi_channel,
-            "time_step_s": float(time_step_s),
-            "operation_s": float(operation_s),
-            "sail_out_s": route_out.duration,
-            "sail_in_s": route_in.duration,
-            "scenario": scenario_text,
-        },
+                "step": np.arange(n_step)},
+        attrs={"owm_panel_schema": "trips/1", "owm_panel_version": __version__, **attrs},
     )
     set_attributes(ds)
     ds["msi_out_of_range"].attrs["note"] = (
@@ -345,3 +375,212 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
     ds["rao_clamped"].attrs["long_name"] = "state outside the RAO table (clamped to its edge)"
     ds["state_unknown"].attrs["long_name"] = "state could not be computed (no data)"
     return ds
+
+
+@dataclass(frozen=True)
+class SpeedRule:
+    """A skipper's rule: slow down (to a floor) while the comfort target would be exceeded.
+
+    Parameters
+    ----------
+    target : {"msi", "msdv"}
+        ``"msi"``: keep the MSI of the current state ≤ ``limit`` [%]; ``"msdv"``: keep the dose
+        projected to the end of the transit (dose so far, plus the current weighted acceleration
+        over the remaining distance at that speed) ≤ ``limit`` [m s⁻¹·⁵].
+    limit : float
+        Comfort target, > 0.
+    floor_kn : float
+        Lowest speed over ground the rule may choose, > 0. [kn]
+    levels : int
+        Candidate speeds evaluated per step, evenly spaced from the planned speed down to the
+        floor (≥ 2).
+    phases : tuple of str
+        Transits the rule applies to: ``"sail-out"`` and/or ``"sail-in"``.
+
+    Notes
+    -----
+    Per step and agent the highest candidate speed meeting the target is taken; if none does,
+    the floor (MSI rule) or the speed with the lowest projected dose (MSDV rule). The rule never
+    sails faster than planned and never slower than the floor. Where the state is unknown (no
+    data) the planned speed is kept and the state stays unknown.
+    """
+
+    target: str = "msi"
+    limit: float = 25.0
+    floor_kn: float = 8.0
+    levels: int = 6
+    phases: tuple = ("sail-out",)
+
+    def __post_init__(self):
+        if self.target not in ("msi", "msdv"):
+            raise InputError(f"speed rule target {self.target!r}; expected 'msi' or 'msdv'")
+        if not (np.isfinite(self.limit) and self.limit > 0):
+            raise InputError(f"speed rule limit = {self.limit!r}; expected > 0")
+        if not (np.isfinite(self.floor_kn) and self.floor_kn > 0):
+            raise InputError(f"speed rule floor = {self.floor_kn!r} kn; expected > 0")
+        if int(self.levels) < 2:
+            raise InputError(f"speed rule levels = {self.levels!r}; expected ≥ 2")
+        bad = [p for p in self.phases if p not in ("sail-out", "sail-in")]
+        if bad or not self.phases:
+            raise InputError(f"speed rule phases {list(self.phases)!r}; expected 'sail-out' "
+                             "and/or 'sail-in'")  # fmt: skip
+
+
+def _choose_speed(rule, out, candidates, dose2, remaining):
+    """Index of the chosen candidate per agent (candidates on axis 0, fastest first)."""
+    n_lv = candidates.shape[0]
+    if rule.target == "msi":
+        ok = out["msi"] <= rule.limit
+        fallback = np.full(ok.shape[1], n_lv - 1)
+    else:
+        a2 = np.nan_to_num(out["weighted_rms"], nan=np.inf) ** 2
+        projected = dose2[None, :] + a2 * remaining[None, :] / candidates
+        ok = projected <= rule.limit**2
+        fallback = np.argmin(projected, axis=0)
+    pick = np.where(ok.any(axis=0), np.argmax(ok, axis=0), fallback)
+    unknown = out["state_unknown"].any(axis=0)
+    return np.where(unknown, 0, pick)
+
+
+def simulate_adaptive(met, bathymetry, eng, *, route_out: Route, route_in: Route, departures,
+                      operation_s, rule: SpeedRule, time_step_s=60.0, landings=(180.0,),
+                      measure="mean_abs", msi_channel="heave", spreading=None,
+                      scenario_text="", progress=None):
+    """Simulate every departure with a speed-adaptation rule: agents with their own timelines.
+
+    All agents advance together in one time loop, vectorised over agents: at each step, every
+    agent in transit evaluates its state at ``rule.levels`` candidate speeds at once, takes the
+    one :class:`SpeedRule` allows and moves on by that speed × Δt along its route; an agent at
+    the site works ``operation_s`` and leaves; later arrivals mean later returns. Steps after an
+    agent is back are padding (phase −1). Parameters and result as :func:`simulate_trips`, plus
+    ``planned_speed (trip, step)`` (the leg's planned speed over ground).
+    """
+    dep = np.asarray(departures, dtype="datetime64[ns]")
+    if dep.size == 0:
+        raise InputError("no departures: the schedule selects no departure time")
+    if "member" in met.dims:
+        raise InputError("speed adaptation runs deterministic metocean data (no 'member' dim)")
+    landings = tuple(float(x) for x in landings)
+    headings = np.array([(o + 180.0) % 360.0 for o in landings])
+    dt = float(time_step_s)
+    floor = rule.floor_kn * KNOT
+    slowest = min(floor, min(route_out.speeds_kn + route_in.speeds_kn) * KNOT)
+    n_max = int(np.ceil((route_out.length + route_in.length) / slowest / dt
+                        + operation_s / dt)) + 3  # fmt: skip
+    n = dep.size
+    kin = {k: np.full((n, n_max), np.nan) for k in ("tau", "lon", "lat", "course",
+                                                     "speed_over_ground", "planned_speed")}
+    kin["phase"] = np.full((n, n_max), -1, dtype=np.int8)
+    res: dict = {}
+    site_bow = np.full((len(landings), n, n_max), np.nan)
+    site_res: list[dict] = [{} for _ in landings]
+    ph = np.zeros(n, dtype=np.int8)
+    dist = np.zeros(n)
+    t = np.zeros(n)
+    worked = np.zeros(n)
+    dose2 = np.zeros(n)
+    kw = dict(measure=measure, msi_channel=msi_channel, spreading=spreading)
+    sampler = metocean.Sampler(met, bathymetry=bathymetry)  # stacked once, sampled every step
+
+    def store(target, rows, k, out):
+        for key, v in out.items():
+            arr = target.get(key)
+            if arr is None:
+                arr = target[key] = np.full((n, n_max), np.nan if v.dtype.kind == "f" else 0,
+                                            dtype=v.dtype)  # fmt: skip
+            arr[rows, k] = v
+
+    for k in range(n_max):
+        live = ph >= 0
+        if not live.any():
+            break
+        times = dep + (t * 1e9).round().astype("timedelta64[ns]")
+        kin["tau"][live, k] = t[live]
+        kin["phase"][live, k] = ph[live]
+        # where every live agent is, then one metocean sample for all of them
+        groups, lons, lats = [], [], []
+        for code, route in ((0, route_out), (2, route_in)):
+            rows = np.nonzero(ph == code)[0]
+            if rows.size:
+                lon, lat, course, plan, _ = route.at_distance(dist[rows])
+                groups.append((code, route, rows, course, plan))
+                lons.append(lon)
+                lats.append(lat)
+        site_rows = np.nonzero(ph == 1)[0]
+        lons.append(np.full(site_rows.size, route_out.lon[-1]))
+        lats.append(np.full(site_rows.size, route_out.lat[-1]))
+        order = np.concatenate([g[2] for g in groups] + [site_rows])
+        lon_all, lat_all = np.concatenate(lons), np.concatenate(lats)
+        sampled = sampler(times[order], lon_all, lat_all)
+        start = 0
+        for code, route, rows, course, plan in groups:
+            sl = slice(start, start + rows.size)
+            start += rows.size
+            got = {key: v[sl] for key, v in sampled.items()}
+            name = "sail-out" if code == 0 else "sail-in"
+            if name in rule.phases:
+                frac = np.linspace(0.0, 1.0, int(rule.levels))[:, None]
+                cand = plan[None, :] - (plan - np.minimum(plan, floor))[None, :] * frac
+            else:
+                cand = plan[None, :]
+            out = _respond(got, eng, course, cand, **kw)
+            if cand.shape[0] > 1:
+                pick = _choose_speed(rule, out, cand, dose2[rows], route.length - dist[rows])
+            else:
+                pick = np.zeros(rows.size, dtype=int)
+            col = np.arange(rows.size)
+            chosen = {key: v[pick, col] for key, v in out.items()}
+            store(res, rows, k, chosen)
+            v = cand[pick, col]
+            kin["lon"][rows, k], kin["lat"][rows, k] = lon_all[sl], lat_all[sl]
+            kin["course"][rows, k] = course
+            kin["speed_over_ground"][rows, k] = v
+            kin["planned_speed"][rows, k] = plan
+            dose2[rows] += np.nan_to_num(chosen["weighted_rms"]) ** 2 * dt
+            # legs crossed inside the step are sailed at their own planned speeds × v/plan
+            dist[rows] = route.advance(dist[rows], dt, factor=v / plan, floor=floor)
+            arrived = rows[dist[rows] >= route.length - 1e-6]
+            ph[arrived] = 1 if code == 0 else -1
+            dist[arrived] = 0.0
+            dose2[arrived] = 0.0
+        rows = site_rows
+        if rows.size:
+            got = {key: v[start:] for key, v in sampled.items()}
+            for j, h in enumerate(headings):
+                out = _respond(got, eng, np.full(rows.size, h), np.zeros(rows.size), **kw)
+                store(site_res[j], rows, k, out)
+                site_bow[j, rows, k] = np.where(out["state_unknown"], np.inf, out["bow"])
+            kin["lon"][rows, k] = route_out.lon[-1]
+            kin["lat"][rows, k] = route_out.lat[-1]
+            kin["speed_over_ground"][rows, k] = 0.0
+            kin["planned_speed"][rows, k] = 0.0
+            worked[rows] += dt
+            done = rows[worked[rows] >= operation_s - 1e-9]
+            ph[done] = 2
+        t[live] += dt
+        if progress is not None:
+            progress(k + 1, n_max)
+    # the best landing per trip, as in simulate_trips
+    peak = np.where(np.isnan(site_bow), -np.inf, site_bow).max(axis=-1)
+    best = np.argmin(peak, axis=0)
+    at_site = kin["phase"] == 1
+    for key in site_res[0]:
+        stacked = np.stack([r[key] for r in site_res])
+        pickd = np.take_along_axis(stacked, best[None, :, None], axis=0)[0]
+        base = res.setdefault(key, np.full_like(pickd, np.nan if pickd.dtype.kind == "f" else 0))
+        res[key] = np.where(at_site, pickd, base)
+    kin["course"] = np.where(at_site, headings[best][:, None], kin["course"])
+    for key, v in res.items():
+        if v.dtype == bool:
+            continue
+        res[key] = np.where(kin["phase"] >= 0, v, np.nan) if v.dtype.kind == "f" else v
+    used = int(np.max(np.nonzero((kin["phase"] >= 0).any(axis=0))[0])) + 1
+    kin = {key: v[:, :used] for key, v in kin.items()}
+    res = {key: v[:, :used] for key, v in res.items()}
+    attrs = {"engine": eng.name, "msi_measure": measure, "msi_channel": msi_channel,
+             "time_step_s": dt, "operation_s": float(operation_s),
+             "sail_out_s": route_out.duration, "sail_in_s": route_in.duration,
+             "scenario": scenario_text,
+             "speed_rule": (f"{rule.target} ≤ {rule.limit:g}, floor {rule.floor_kn:g} kn, "
+                            f"{rule.levels} levels, {'/'.join(rule.phases)}")}
+    return _trips_dataset(dep, kin, res, np.asarray(landings)[best], attrs)

@@ -180,3 +180,87 @@ def test_msdv_accumulates_per_transit_and_matches_constant_exposure(direct, rout
     out = dose[ph == 0]
     assert np.all(np.diff(out) >= 0)
     assert dose[np.nonzero(ph == 2)[0][0]] < out[-1]  # restarts for the sail-in
+
+
+# --- speed adaptation (issue 10) ---------------------------------------------------------------
+
+from owm_panel.trips import SpeedRule, simulate_adaptive  # noqa: E402
+
+
+def run_adaptive(met, eng, route, rule, **kw):
+    kw.setdefault("operation_s", 2 * 3600.0)
+    return simulate_adaptive(met, flat_bathymetry(), eng, route_out=route,
+                             route_in=route.reversed(speeds_kn=21.0), rule=rule,
+                             departures=np.array(["2018-11-19T07:00", "2018-11-19T09:00"],
+                                                 dtype="datetime64[ns]"), **kw)
+
+
+@pytest.fixture(scope="module")
+def rough():
+    # waves from ahead on the way out (the route heads north-west), from astern on the way back
+    return point_series(hs_sea=1.6, tp_sea=4.5, dir_sea=300.0, hs_swell=0.5, tp_swell=9.0,
+                        dir_swell=320.0)
+
+
+def test_rule_that_never_binds_reproduces_the_planned_trip(direct, route, rough):
+    rule = SpeedRule(target="msi", limit=100.0, floor_kn=6.0)
+    ad = run_adaptive(rough, direct, route, rule)
+    base = run(rough, direct, route, departures=("2018-11-19T07:00", "2018-11-19T09:00"),
+               operation_s=2 * 3600.0)
+    out = base["phase"].values[0] == 0
+    np.testing.assert_allclose(ad["speed_over_ground"].values[0][out],
+                               base["speed_over_ground"].values[0][out])
+    np.testing.assert_allclose(ad["msi"].values[0][out], base["msi"].values[0][out], rtol=1e-4)
+    np.testing.assert_allclose(ad["lon"].values[0][out], base["lon"].values[0][out], atol=1e-9)
+
+
+def test_msi_rule_slows_down_within_plan_and_floor(direct, route, rough):
+    rule = SpeedRule(target="msi", limit=5.0, floor_kn=6.0, levels=8)
+    ad = run_adaptive(rough, direct, route, rule)
+    base = run(rough, direct, route, departures=("2018-11-19T07:00", "2018-11-19T09:00"),
+               operation_s=2 * 3600.0)
+    transit = ad["phase"].values == 0
+    sog = ad["speed_over_ground"].values[transit]
+    plan = ad["planned_speed"].values[transit]
+    assert np.all(sog <= plan + 1e-12)  # never faster than the plan
+    assert np.all(sog >= np.minimum(plan, 6.0 * KNOT) - 1e-12)  # never below the floor
+    msi = ad["msi"].values[transit]
+    assert np.all((msi <= 5.0 + 1e-9) | np.isclose(sog, np.minimum(plan, 6.0 * KNOT)))
+    assert (sog < plan - 1e-9).any()  # it did slow down
+    # slower out → later at the site → later back, and a gentler sail-out
+    assert (ad["phase"] == 0).sum("step").min() > (base["phase"] == 0).sum("step").max()
+    assert float(ad["msi"].where(ad["phase"] == 0).max()) < float(
+        base["msi"].where(base["phase"] == 0).max())
+    # the work is done in full and the padding after the return is marked
+    assert int((ad["phase"].values[0] == 1).sum()) * 60.0 >= 2 * 3600.0
+    last = ad["phase"].values[:, -1]
+    assert np.all((last == -1) | (last == 2))
+
+
+def test_msdv_rule_picks_the_fastest_speed_within_the_projected_dose():
+    from owm_panel.trips import _choose_speed
+
+    rule = SpeedRule(target="msdv", limit=10.0, floor_kn=6.0, levels=3)
+    cand = np.array([[10.0, 10.0, 10.0], [7.0, 7.0, 7.0], [4.0, 4.0, 4.0]])  # m/s, fastest first
+    # weighted rms acceleration at each candidate speed (rows) for three agents (columns)
+    aw = np.array([[0.10, 0.40, 0.50], [0.05, 0.20, 0.45], [0.02, 0.10, 0.44]])
+    out = {"weighted_rms": aw, "state_unknown": np.zeros_like(aw, dtype=bool)}
+    dose2 = np.array([0.0, 60.0, 50.0])
+    remaining = np.full(3, 3000.0)  # m
+    pick = _choose_speed(rule, out, cand, dose2, remaining)
+    projected = dose2 + aw**2 * remaining / cand
+    # agent 0 meets the target at full speed; agent 1 only when slowed to 7 m/s;
+    # agent 2 never: it takes the candidate with the lowest projected dose (here full speed:
+    # slowing lengthens the exposure more than it calms the motion)
+    assert projected[0, 0] <= 100 and pick[0] == 0
+    assert projected[0, 1] > 100 >= projected[1, 1] and pick[1] == 1
+    assert (projected[:, 2] > 100).all() and pick[2] == int(np.argmin(projected[:, 2]))
+
+
+def test_speed_rule_validation():
+    with pytest.raises(Exception, match="target 'comfort'"):
+        SpeedRule(target="comfort")
+    with pytest.raises(Exception, match="floor = -1"):
+        SpeedRule(floor_kn=-1)
+    with pytest.raises(Exception, match="phases"):
+        SpeedRule(phases=("operation",))
