@@ -8,11 +8,12 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from .errors import OwmError
+from .errors import DataFileError, OwmError
 
 SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_data"
 DEFAULT_SCENARIO = SAMPLE_DIR / "horns_rev3_forecast.toml"
@@ -43,6 +44,19 @@ class _Progress:
             self.bar.close()
 
 
+def _check_out(path):
+    """Refuse an output path that cannot become a file, without creating anything."""
+    path = Path(path)
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    why = ("is a folder" if path.is_dir() else f"'{parent}' is not a folder" if not parent.is_dir()
+           else f"folder '{parent}' is not writable" if not os.access(parent, os.W_OK) else None)
+    if why:
+        raise DataFileError(f"output file '{path}': cannot be written ({why}); expected a "
+                            "writable file path")
+
+
 def _cmd_run(args):
     from . import windows
     from .scenario import Scenario
@@ -50,6 +64,10 @@ def _cmd_run(args):
     sc = Scenario.from_toml(args.scenario)
     if args.engine:
         sc.engine = args.engine
+    if args.dask or args.chunk_days or args.resume or args.trips_only:
+        return _cmd_run_chunked(args, sc)
+    if args.out:
+        _check_out(args.out)  # before the run, not after an hour of it
     prog = _Progress("trips", enabled=not args.quiet)
     t0 = time.perf_counter()
     try:
@@ -64,6 +82,77 @@ def _cmd_run(args):
     if args.out:
         path = res.save(args.out)
         print(f"results written to {path}")
+    # unknown trips and clamped states are judged apart: say so (docs/missing_data.md)
+    rao = sc.load_inputs()[2] if sc.vessel else None
+    for note in windows.data_notes(res.trips, rao=rao):
+        print(f"owm-panel: warning: {note}", file=sys.stderr)
+    return 0
+
+
+def _dask_client(spec):
+    """A ``distributed.Client`` for ``local``, ``local:N`` or a scheduler address."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise OwmError("--dask needs the 'distributed' package; expected it installed "
+                       "(pip install 'owm_panel[distributed]')") from None
+    if spec == "local" or spec.startswith("local:"):
+        n = spec.partition(":")[2] or "2"
+        if not n.isdigit() or int(n) < 1:
+            raise OwmError(f"--dask {spec!r}: worker count {n!r}; expected local:N with N ≥ 1")
+        cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        return Client(cluster), cluster
+    if "://" not in spec:
+        raise OwmError(f"--dask {spec!r}; expected local, local:N or a scheduler address such "
+                       "as tcp://host:8786")
+    try:
+        return Client(spec, timeout=30), None
+    except OSError as exc:
+        raise OwmError(f"--dask {spec!r}: cannot reach the scheduler ({exc}); expected a "
+                       "running dask scheduler at that address") from None
+
+
+def _cmd_run_chunked(args, sc):
+    """``run`` in chunks (``--chunk-days``, ``--resume``, ``--dask``): owm_panel.runs."""
+    import numpy as np
+    import xarray as xr
+
+    from . import runs, windows
+
+    if not args.out:
+        raise OwmError("run --chunk-days/--resume/--dask/--trips-only writes its results "
+                       "chunk by chunk; expected --out FILE")
+    client = cluster = None
+    if args.dask:
+        client, cluster = _dask_client(args.dask)
+    prog = _Progress("chunks", enabled=not args.quiet)
+    t0 = time.perf_counter()
+    try:
+        path = runs.run_chunked(sc, out=args.out, chunk_days=args.chunk_days or 30,
+                                resume=args.resume, client=client, progress=prog,
+                                keep_steps=not args.trips_only)
+    finally:
+        prog.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    elapsed = time.perf_counter() - t0
+    with xr.open_dataset(path) as ds:  # per-trip flags only: the file may hold GBs of steps
+        flags = ds[["feasible", "unknown"]].load()
+    flags = flags.map(lambda v: v.astype(bool))
+    n = flags.sizes["trip"]
+    where = f" on {args.dask}" if args.dask else ""
+    print(f"{sc.title}: {n} departures, engine {sc.engine}, {elapsed:.1f} s{where}")
+    if flags["feasible"].ndim == 1:
+        print(windows.daily_table(flags).to_string())
+    else:
+        table = xr.Dataset({"feasible": flags["feasible"].sum("trip"),
+                            "unknown": flags["unknown"].sum("trip")}).to_dataframe()
+        table["success_rate_%"] = np.round(100 * table["feasible"] / n, 1)
+        print(table.to_string())
+    print(f"results written to {path}")
     return 0
 
 
@@ -114,7 +203,8 @@ def _cmd_compare(args):
     print(table.unstack("bow_heave_limit").to_string())
     print(f"\nMonthly success rates [%] for MSI {float(pick['msi_limit']):g} %, bow heave "
           f"{float(pick['bow_heave_limit']):.2f} m  ↔  Hs {hs_out:.2f} m out, {hs_site:.2f} m site")
-    mt = monthly.to_dataframe()[["success_rate_motion", "success_rate_hs", "n_known"]]
+    mt = monthly.to_dataframe()[["success_rate_motion", "success_rate_hs", "n_known",
+                                 "n_unknown"]]
     mt[["success_rate_motion", "success_rate_hs"]] *= 100
     print(mt.round(1).to_string())
     if args.out:
@@ -134,13 +224,42 @@ def _cmd_sensitivity(args):
     print(f"{sc.title}: ±{args.fraction:.0%} perturbations, {out.sizes['trip']} trips")
     df = out[["changed_trips", "changed_cells"]].to_dataframe()
     df["feasible_trips"] = out["feasible"].sum("trip").values
+    df["unknown_trips"] = out["unknown"].sum("trip").values  # never feasible, counted apart
     print(df.to_string())
+    return 0
+
+
+def _cmd_routes(args):
+    from . import compare
+    from .scenario import Scenario
+
+    sc = Scenario.from_toml(args.scenario)
+    rc = compare.route_choice(sc.run_routes(), criterion=args.criterion)
+    print(f"{sc.title}: route chosen per departure (lowest sail-out {args.criterion})")
+    print(f"  chosen: {rc.attrs['counts']}")
+    print(f"  success rate with the choice {rc.attrs['success_rate_choice']:.1%}, on the fixed "
+          f"route {rc.attrs['success_rate_fixed']:.1%}")
     return 0
 
 
 def _cmd_sample_data(args):
     from . import samples
 
+    if args.long_hindcast:
+        import numpy as np
+
+        from . import runs
+
+        start, end = args.long_hindcast
+        out = Path(args.out) if args.out != str(SAMPLE_DIR) else SAMPLE_DIR / "long_hindcast"
+        prog = _Progress("files")
+        try:
+            paths = runs.write_long_hindcast(out, start=start, end=end,
+                                             rng=np.random.default_rng(args.seed), progress=prog)
+        finally:
+            prog.close()
+        print(f"{len(paths)} files in {out} ({paths[0].name} … {paths[-1].name})")
+        return 0
     paths = samples.build_sample_data(Path(args.out))
     for p in paths if isinstance(paths, list | tuple) else paths.values():
         print(p)
@@ -163,6 +282,16 @@ def build_parser():
     r.add_argument("--out", help="write the results (NetCDF) here")
     r.add_argument("--engine", choices=["direct", "cached"], help="override the scenario's")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--chunk-days", type=int, default=None, metavar="N",
+                   help="simulate N days of departures at a time, written as they complete "
+                        "(long hindcasts; needs --out)")
+    r.add_argument("--resume", action="store_true",
+                   help="reuse the completed chunks of an interrupted run with the same --out")
+    r.add_argument("--dask", metavar="CLUSTER", default=None,
+                   help="run the chunks on dask.distributed: local, local:N (N worker "
+                        "processes) or a scheduler address tcp://host:8786")
+    r.add_argument("--trips-only", action="store_true",
+                   help="keep the per-trip results only, not every time step (decades of data)")
     r.set_defaults(func=_cmd_run)
 
     w = sub.add_parser("windows", help="print the Figure-10 window grid of a results file")
@@ -182,8 +311,18 @@ def build_parser():
     e.add_argument("--fraction", type=float, default=0.1, help="relative perturbation")
     e.set_defaults(func=_cmd_sensitivity)
 
+    o = sub.add_parser("routes", help="choose, per departure, among the scenario's routes")
+    o.add_argument("scenario", help="scenario TOML with route.alternatives")
+    o.add_argument("--criterion", choices=["msi", "msdv"], default="msi")
+    o.set_defaults(func=_cmd_routes)
+
     s = sub.add_parser("sample-data", help="rebuild the shipped sample data")
     s.add_argument("--out", default=str(SAMPLE_DIR), help="folder (default: sample_data/)")
+    s.add_argument("--long-hindcast", nargs=2, metavar=("START", "END"), default=None,
+                   help="instead: the long synthetic hindcast of the benchmarks, e.g. "
+                        "1990-10-01T00 2020-04-01T00, 4 files a year, into "
+                        "sample_data/long_hindcast/ (not committed)")
+    s.add_argument("--seed", type=int, default=8, help="seed of the long hindcast's weather")
     s.set_defaults(func=_cmd_sample_data)
 
     v = sub.add_parser("serve", help="open the interactive planning app in a browser")

@@ -390,7 +390,8 @@ def forecast_sensitivity(scenario, *, fraction=0.1, inputs=tuple(PERTURBABLE), p
     res = scenario.run(metocean_override=stacked, progress=progress)
     t = res.trips.rename(member="case")
     names = [c[0] for c in cases]
-    keep = ["feasible", "msi_max_sail_out", "bow_heave_max_operation", "msi_max_sail_in"]
+    keep = ["feasible", "unknown", "msi_max_sail_out", "bow_heave_max_operation",
+            "msi_max_sail_in"]
     out = t[keep].assign_coords(case=names)
     out["changed_trips"] = (out["feasible"] != out["feasible"].sel(case="baseline")).sum("trip")
     g = res.grid.rename(member="case").assign_coords(case=names)
@@ -400,4 +401,68 @@ def forecast_sensitivity(scenario, *, fraction=0.1, inputs=tuple(PERTURBABLE), p
     out["changed_cells"] = sum((g[v] != g[v].sel(case="baseline")).sum(("date", "hour"))
                                for v in flags)  # fmt: skip
     out.attrs.update(fraction=fraction, directions="rotated by fraction × 180°")
+    return out
+
+
+def route_choice(runs, *, criterion="msi"):
+    """Per departure, the candidate route with the gentlest sail-out among those that fit.
+
+    Parameters
+    ----------
+    runs : dict of str to xarray.Dataset
+        Evaluated trips per route name (same departures, e.g. ``Scenario.run_routes``); the
+        first entry is the fixed route it is compared with.
+    criterion : {"msi", "msdv"}
+        ``"msi"``: lowest maximum sail-out MSI; ``"msdv"``: lowest dose at the site.
+
+    Returns
+    -------
+    xarray.Dataset
+        On ``trip``: ``route`` (chosen name, "" when no route fits or all are unknown),
+        ``feasible`` of the chosen plan and ``feasible_fixed`` of the first route, the chosen
+        ``msi_max_sail_out``; attrs ``counts`` (route → times chosen), ``success_rate_choice``,
+        ``success_rate_fixed`` (shares of all trips).
+
+    Notes
+    -----
+    A route "fits" when its trip stays within the time at sea (``over_time_at_sea`` False where
+    the runs carry it) and its sail-out is known. The choice looks only at the sail-out: the
+    operation is the same site and the way back is chosen on its own day.
+    """
+    if criterion not in ("msi", "msdv"):
+        raise InputError(f"route choice criterion {criterion!r}; expected 'msi' or 'msdv'")
+    names = list(runs)
+    if len(names) < 2:
+        raise InputError("route_choice needs at least two candidate routes")
+    ref = runs[names[0]]
+    for name in names[1:]:
+        if not np.array_equal(runs[name]["departure"].values, ref["departure"].values):
+            raise InputError(f"route '{name}' has other departures than '{names[0]}'")
+    scores = []
+    for name in names:
+        r = runs[name]
+        if criterion == "msi":
+            s = r["msi_max_sail_out"].values.astype(float)
+        else:
+            s = r["msdv"].where(r["phase"] == 0).max("step").values
+        fits = ~r["over_time_at_sea"].values if "over_time_at_sea" in r else np.ones(s.shape, bool)
+        scores.append(np.where(fits & np.isfinite(s), s, np.inf))
+    scores = np.stack(scores)
+    best = np.argmin(scores, axis=0)
+    none = ~np.isfinite(scores.min(axis=0))
+    feasible = np.stack([runs[n]["feasible"].values for n in names])
+    chosen_feasible = np.take_along_axis(feasible, best[None], axis=0)[0] & ~none
+    msi = np.stack([runs[n]["msi_max_sail_out"].values for n in names])
+    out = xr.Dataset(
+        {"route": ("trip", np.where(none, "", np.asarray(names, dtype=object)[best]).astype(str)),
+         "feasible": ("trip", chosen_feasible),
+         "feasible_fixed": ("trip", feasible[0]),
+         "msi_max_sail_out": ("trip", np.where(none, np.nan,
+                                               np.take_along_axis(msi, best[None], 0)[0]))},
+        coords={"departure": ("trip", ref["departure"].values)},
+    )
+    counts = {n: int(((best == i) & ~none).sum()) for i, n in enumerate(names)}
+    out.attrs.update(counts=str(counts), criterion=criterion,
+                     success_rate_choice=float(chosen_feasible.mean()),
+                     success_rate_fixed=float(feasible[0].mean()))
     return out

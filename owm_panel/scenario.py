@@ -43,6 +43,7 @@ FIELDS = {
     "route.back": ("route_back", "[[lon °E, lat °N, speed kn], …]"),
     "route.back_speed_kn": ("back_speed_kn", "kn"),
     "route.landings": ("landings", "°, ladder orientation"),
+    "route.alternatives": ("route_alternatives", "[[[lon, lat, speed kn], …], …]"),
     "schedule.start": ("start", "date"),
     "schedule.end": ("end", "date"),
     "schedule.departure_hours": ("departure_hours", "h UTC"),
@@ -85,6 +86,8 @@ class Scenario(param.Parameterized):
     ensemble_seed = param.Integer(default=1, bounds=(0, None), doc="Seed of the ensemble")
     route_out = param.List(default=[], doc="Port → site waypoints [lon °E, lat °N, speed kn]")
     route_back = param.List(default=[], doc="Site → port waypoints; empty: the same track back")
+    route_alternatives = param.List(default=[], doc=(
+        "Other candidate port → site routes (same form as route.out) for the route choice"))
     back_speed_kn = param.Number(default=21.0, bounds=(0.5, 60.0), allow_None=True,
                                  doc="Speed over ground back on the same track [kn]")
     landings = param.List(default=[180.0], item_type=(int, float),
@@ -418,6 +421,33 @@ class Scenario(param.Parameterized):
             sail_out_s=out.duration, sail_in_s=back.duration, time_step_s=step,
             site_lon=site_lon, site_lat=site_lat, window_hours=hours,
         )
+
+    def run_routes(self, *, progress=None):
+        """Run the scenario on its route and on every alternative (same track back at
+        ``back_speed_kn``); returns ``{name: evaluated trips}`` for
+        :func:`owm_panel.compare.route_choice`."""
+        if not self.route_alternatives:
+            raise ScenarioError(f"scenario '{self.title}': 'route.alternatives' is empty; "
+                                "expected at least one other route to choose from")
+        runs = {}
+        routes = [("route", self.route_out)] + [
+            (f"alternative {i + 1}", r) for i, r in enumerate(self.route_alternatives)]
+        for name, pts in routes:
+            variant = self.param.values() | {"route_out": pts, "route_back": [],
+                                             "route_alternatives": []}
+            variant.pop("name", None)
+            sc = Scenario(**variant)
+            o, b = sc.routes()
+            # let a longer route run; it is judged below against the real time at sea
+            need = (o.duration + b.duration) / 3600.0 + self.operation_hours
+            sc.max_time_at_sea_hours = max(self.max_time_at_sea_hours, need + 1e-6)
+            res = sc.run(progress=progress, window_grid=False)
+            tr = res.trips
+            over = tr["time_at_sea"] > self.max_time_at_sea_hours + 1e-9
+            tr["over_time_at_sea"] = over
+            tr["feasible"] = tr["feasible"] & ~over
+            runs[name] = tr
+        return runs
 
     def speed_rule(self):
         """The scenario's :class:`~owm_panel.trips.SpeedRule`, or None without adaptation."""

@@ -139,3 +139,28 @@ def test_perturbation():
     np.testing.assert_allclose(up["tp_sea"], 2.0)
     with pytest.raises(InputError, match="unknown metocean input 'waves'"):
         compare.perturb_metocean(met, inputs=["waves"], fraction=0.1)
+
+
+def _evaluated(msi, feasible, over=None):
+    n = len(msi)
+    ds = xr.Dataset({"msi_max_sail_out": ("trip", np.asarray(msi, float)),
+                     "feasible": ("trip", np.asarray(feasible, bool))},
+                    coords={"departure": ("trip", pd.date_range("2018-11-18 06:00", periods=n,
+                                                                freq="1h").values)})
+    if over is not None:
+        ds["over_time_at_sea"] = ("trip", np.asarray(over, bool))
+    return ds
+
+
+def test_route_choice_picks_the_known_best():
+    fixed = _evaluated([30, 10, 40, np.nan], [False, True, False, False])
+    sheltered = _evaluated([20, 15, 10, 12], [True, True, True, True], over=[0, 0, 1, 0])
+    rc = compare.route_choice({"direct": fixed, "sheltered": sheltered})
+    # trip 0: sheltered is gentler; trip 1: direct is; trip 2: sheltered does not fit in time;
+    # trip 3: direct unknown, sheltered known
+    assert rc["route"].values.tolist() == ["sheltered", "direct", "direct", "sheltered"]
+    np.testing.assert_array_equal(rc["feasible"], [True, True, False, True])
+    assert rc.attrs["success_rate_choice"] == 0.75 and rc.attrs["success_rate_fixed"] == 0.25
+    assert rc.attrs["counts"] == str({"direct": 2, "sheltered": 2})
+    with pytest.raises(InputError, match="at least two"):
+        compare.route_choice({"direct": fixed})
