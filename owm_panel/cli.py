@@ -242,6 +242,31 @@ def _cmd_routes(args):
     return 0
 
 
+def _cmd_validate(args):
+    from . import validation
+    from .scenario import Scenario
+
+    sc = Scenario.from_toml(args.scenario)
+    met, bathy, rao = sc.load_inputs()
+    log = validation.read_motion_log(args.log, format=args.format,
+                                     sensor_point=tuple(args.sensor_point))  # fmt: skip
+    bow = tuple(float(v) for v in rao.attrs["bow_point"][:2])
+    stats = validation.window_statistics(log, window=args.window, bow_point=bow,
+                                         measure=sc.msi_measure)  # fmt: skip
+    pred = validation.predict_windows(stats, met, bathy, sc.make_engine(rao),
+                                      measure=sc.msi_measure, msi_channel=sc.msi_point)
+    cmp = validation.compare_windows(stats, pred, msi_limit=sc.msi_sail_out_limit,
+                                     bow_heave_limit=sc.criteria().bow_heave_limit)
+    print(f"{args.log}: {stats.sizes['window']} windows of {args.window}")
+    for q in ("bow_heave", "msi", "heave"):
+        c = cmp[q]
+        print(f"  {q:9s} bias {c['bias']:+.3f}  rmse {c['rmse']:.3f}  scatter index "
+              f"{c['scatter_index']:.1%}  r {c['correlation']:.2f}  (n = {c['n']})")
+    d = cmp["decisions"]
+    print("  go/no-go: " + ", ".join(f"{k.replace('_', ' ')} {v:.0%}" for k, v in d.items()))
+    return 0
+
+
 def _cmd_sample_data(args):
     from . import samples
 
@@ -315,6 +340,16 @@ def build_parser():
     o.add_argument("scenario", help="scenario TOML with route.alternatives")
     o.add_argument("--criterion", choices=["msi", "msdv"], default="msi")
     o.set_defaults(func=_cmd_routes)
+
+    va = sub.add_parser("validate", help="compare a measured motion log with the predictions")
+    va.add_argument("log", help="motion log (CSV as documented in owm_panel.validation, or "
+                                "NMEA $PASHR + $GPGGA + $GPZDA)")
+    va.add_argument("scenario", help="scenario TOML giving the metocean data and the vessel")
+    va.add_argument("--format", choices=["auto", "csv", "nmea"], default="auto")
+    va.add_argument("--window", default="20min", help="statistics window (pandas offset)")
+    va.add_argument("--sensor-point", type=float, nargs=2, default=(0.0, 0.0),
+                    metavar=("X", "Y"), help="sensor position from the RAO reference point [m]")
+    va.set_defaults(func=_cmd_validate)
 
     s = sub.add_parser("sample-data", help="rebuild the shipped sample data")
     s.add_argument("--out", default=str(SAMPLE_DIR), help="folder (default: sample_data/)")
