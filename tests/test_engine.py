@@ -180,3 +180,23 @@ def test_spreading_conserves_energy_and_smooths(direct, tables):
     roll1 = engine.motion_summary(tables, m1)["roll"][0]
     roll2 = engine.motion_summary(tables, m2)["roll"][0]
     assert roll2 < roll1  # beam-sea roll is the maximum; spreading moves energy off the beam
+
+
+def test_cached_agrees_with_direct_on_the_sample_hindcast():
+    """The issue's bar: within 1 % (99th percentile over the hindcast steps) for MSI and bow
+    heave, on the demo CTV and the shipped hindcast (two weeks of it)."""
+    import datetime as dt
+
+    from owm_panel.scenario import Scenario
+
+    sc = Scenario.from_toml("sample_data/horns_rev3_hindcast.toml")
+    sc.start, sc.end = dt.date(2018, 12, 1), dt.date(2018, 12, 14)
+    cached = sc.run(window_grid=False).trips
+    sc.engine = "direct"
+    direct = sc.run(window_grid=False).trips
+    for v, floor in (("msi", 1.0), ("bow_heave", 0.01)):
+        a, b = direct[v].values, cached[v].values
+        ok = np.isfinite(a) & (a > floor)
+        assert ok.sum() > 10_000
+        assert np.percentile(np.abs(b[ok] - a[ok]) / a[ok], 99) < 0.01, v
+    np.testing.assert_array_equal(cached["feasible"], direct["feasible"])

@@ -144,3 +144,48 @@ def test_cli_user_error_is_one_line_exit_2(folder, capsys):
     (folder / "junk.nc").write_bytes(b"CDF\x01 truncated")
     assert cli.main(["windows", str(folder / "junk.nc")]) == 2
     assert "cannot be read" in capsys.readouterr().err
+
+
+def test_ensemble_run_gives_probability_of_success(folder):
+    from owm_panel import compare
+
+    det = Scenario.from_toml(folder / "plan.toml").run(window_grid=False)
+    sc = Scenario.from_toml(folder / "plan.toml")
+    sc.ensemble_members = 4
+    ens = sc.run()
+    t = ens.trips
+    assert t.sizes["member"] == 4 and ens.grid.sizes["member"] == 4
+    # member 0 is the unperturbed control
+    np.testing.assert_allclose(t["msi_max_sail_out"].isel(member=0), det.trips["msi_max_sail_out"])
+    assert float(np.abs(t["msi_max_sail_out"].isel(member=1) - det.trips["msi_max_sail_out"])
+                 .max()) > 0
+    p = compare.probability_of_success(t)
+    np.testing.assert_allclose(p["probability_of_success"], t["feasible"].mean("member"))
+    assert float(p["probability_of_success"].min()) >= 0.0
+    assert float(p["probability_of_success"].max()) <= 1.0
+
+
+def test_forecast_sensitivity_cases(folder):
+    from owm_panel import compare
+
+    sc = Scenario.from_toml(folder / "plan.toml")
+    out = compare.forecast_sensitivity(sc, fraction=0.1, inputs=("hs", "mwd"))
+    assert list(out["case"].values) == ["baseline", "hs +10%", "hs −10%", "mwd +10%",
+                                        "mwd −10%", "all +10%", "all −10%"]
+    base = sc.run(window_grid=False).trips
+    np.testing.assert_allclose(out["bow_heave_max_operation"].sel(case="baseline"),
+                               base["bow_heave_max_operation"])
+    # bow heave is linear in Hs: +10 % Hs gives exactly +10 % bow heave
+    np.testing.assert_allclose(out["bow_heave_max_operation"].sel(case="hs +10%"),
+                               1.1 * base["bow_heave_max_operation"], rtol=1e-6)
+    assert int(out["changed_trips"].sel(case="baseline")) == 0
+
+
+def test_cli_compare_writes_the_comparison(folder, capsys):
+    out = folder / "cmp.nc"
+    assert cli.main(["compare", str(folder / "plan.toml"), "--quiet", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Threshold sweep" in text and "Monthly success rates" in text
+    cal = xr.load_dataset(out, group="calibration")
+    assert cal.sizes == {"msi_limit": 9, "bow_heave_limit": 9}
+    assert np.all(np.abs(cal["calibration_miss"].values) <= 1)
