@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import comfort, response, spectra
+from . import comfort, response, spectra, vessel
 from .constants import ANTISYMMETRIC_DOFS, DOFS
 from .errors import DataFileError, InputError
 
@@ -344,25 +344,8 @@ def _wf2(frequency_hz):
     return _WF2(frequency_hz)
 
 
-def _weights(grid, x, *, periodic=None):
-    """Indices (i0, i1) and weight w1 of linear interpolation on a sorted grid, and clamping."""
-    grid = np.asarray(grid, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if grid.size == 1:
-        z = np.zeros(x.shape, dtype=np.intp)
-        return z, z, np.zeros(x.shape), np.zeros(x.shape, dtype=bool)
-    if periodic is not None:
-        xm = np.mod(x, periodic)
-        ext = np.concatenate([grid, [grid[0] + periodic]])
-        i0 = np.clip(np.searchsorted(ext, xm, side="right") - 1, 0, grid.size - 1)
-        w1 = (xm - ext[i0]) / (ext[i0 + 1] - ext[i0])
-        i1 = np.where(i0 + 1 == grid.size, 0, i0 + 1)
-        return i0, i1, w1, np.zeros(x.shape, dtype=bool)
-    clamped = (x < grid[0]) | (x > grid[-1])
-    xc = np.clip(x, grid[0], grid[-1])
-    i0 = np.clip(np.searchsorted(grid, xc, side="right") - 1, 0, grid.size - 2)
-    w1 = (xc - grid[i0]) / (grid[i0 + 1] - grid[i0])
-    return i0, i0 + 1, w1, clamped
+# 1-D linear weights with clamping (and wrap-around for headings): the RAO database's own.
+_weights = vessel.linear_weights
 
 
 def _corner_weights(tables: ResponseTables, depth, speed, beta):
@@ -513,16 +496,6 @@ def _speed_grid(rao_speeds, steps):
     fine, switch, coarse = steps
     grid = np.concatenate([np.arange(lo, min(switch, hi), fine), np.arange(switch, hi, coarse)])
     return np.unique(np.concatenate([grid[grid < hi], rao_speeds]))
-
-
-def _refine(grid, factor):
-    """Grid with ``factor − 1`` evenly spaced points inserted in every interval."""
-    grid = np.asarray(grid, dtype=float)
-    if grid.size < 2 or factor <= 1:
-        return grid
-    t = np.arange(factor) / factor
-    inner = (grid[:-1, None] + np.diff(grid)[:, None] * t).ravel()
-    return np.concatenate([inner, grid[-1:]])
 
 
 _GATHER_BLOCK = 8192

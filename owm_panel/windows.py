@@ -49,7 +49,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import __version__
+from . import __version__, trips
 from .errors import DataFileError, InputError
 from .nomenclature import set_attributes
 
@@ -59,6 +59,7 @@ __all__ = [
     "Criteria",
     "apply_criteria",
     "daily_table",
+    "data_notes",
     "evaluate_trips",
     "explain",
     "format_grid",
@@ -67,7 +68,7 @@ __all__ = [
 ]
 
 #: Phase codes of the ``phase (trip, step)`` variable and their names (conventions.md).
-PHASES = {0: "sail-out", 1: "operation", 2: "sail-in"}
+PHASES = {code: name for name, code in trips.PHASES.items() if code >= 0}
 #: Name of the criterion of each phase, as reported in ``failure``.
 FAILURE_NAMES = ("sail-out MSI", "operation bow heave", "sail-in MSI")
 _SUFFIX = ("sail_out", "operation", "sail_in")
@@ -552,6 +553,23 @@ def _missing_inputs(evaluated: xr.Dataset, position: int, time: np.datetime64,
     return missing
 
 
+def _unknown_words(evaluated: xr.Dataset, position: int) -> str:
+    """Where and why the trip at ``position`` is unknown, e.g. ``no data in the sail-out at
+    06:20 (55.45° N, 8.30° E): tp_swell is NaN``."""
+    one = evaluated.isel(trip=position)
+    departure = one["departure"].values
+    phase = str(one["unknown_phase"].values)
+    time = one["unknown_time"].values
+    if np.isnat(time):
+        return f"the trip has no {phase} step"
+    words = (f"no data in the {phase} at {_clock(time, departure)} "
+             f"({_place(float(one['unknown_lon']), float(one['unknown_lat']))})")
+    missing = _missing_inputs(evaluated, position, time, phase)
+    if missing:
+        words += f": {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} NaN"
+    return words
+
+
 def explain(evaluated: xr.Dataset, trip) -> str:
     """Say in plain words why a trip is feasible, not feasible or unknown.
 
@@ -595,16 +613,7 @@ def explain(evaluated: xr.Dataset, trip) -> str:
                      f" ({_place(float(one['failure_lon']), float(one['failure_lat']))}) "
                      f"exceeds {shown_limit} {unit}")
     if bool(one["unknown"]):
-        phase = str(one["unknown_phase"].values)
-        time = one["unknown_time"].values
-        if np.isnat(time):
-            words = f"the trip has no {phase} step"
-        else:
-            words = (f"no data in the {phase} at {_clock(time, departure)} "
-                     f"({_place(float(one['unknown_lon']), float(one['unknown_lat']))})")
-            missing = _missing_inputs(evaluated, position, time, phase)
-            if missing:
-                words += f": {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} NaN"
+        words = _unknown_words(evaluated, position)
         parts.append(("also " if failure else "unknown: ") + words + " (not judged feasible)")
     if parts:
         return "; ".join(parts)
@@ -663,6 +672,68 @@ def daily_table(evaluated: xr.Dataset) -> pd.DataFrame:
     hours = frame[frame["feasible"]].sort_values("clock").groupby("date")["clock"].agg(" ".join)
     table["feasible_departures"] = hours.reindex(table.index, fill_value="")
     return table
+
+
+def data_notes(evaluated: xr.Dataset, *, rao: xr.Dataset | None = None) -> list[str]:
+    """Warnings about states that were not judged as usual: unknown trips and clamped states.
+
+    Parameters
+    ----------
+    evaluated : xarray.Dataset
+        Output of :func:`evaluate_trips` (a ``member`` dim is counted over).
+    rao : xarray.Dataset, optional
+        The RAO database of the run, to say which of depth and speed left its table.
+
+    Returns
+    -------
+    list of str
+        One line per kind, none when everything was judged from data inside the RAO table:
+
+        - ``"3 of 14 trips unknown (no data; never counted feasible), first 2018-11-19 06:00:
+          no data in the sail-out at 06:21 (55.45° N, 8.31° E): hs_sea, … are NaN"``;
+        - ``"6987 of 18725 states at sea (37 %) lie outside the RAO table (depth 2.97–4.99 m,
+          table 5.00–35.00 m: 2139 states; …) and were clamped to its edge (rao_clamped)"``.
+
+    Notes
+    -----
+    Clamped states are computed with the RAO at the table's edge (docs/missing_data.md): they
+    are judged, not unknown, but the planner should know how many there were.
+    """
+    notes = []
+    unknown = np.asarray(evaluated["unknown"].values, dtype=bool)
+    if unknown.any():
+        flat = np.argwhere(unknown)[0]
+        one = evaluated.isel(member=int(flat[0])) if unknown.ndim == 2 else evaluated
+        position = int(flat[-1])
+        departure = one["departure"].values[position]
+        stamp = np.datetime_as_string(np.datetime64(departure, "m"), unit="m").replace("T", " ")
+        kind = "member trips" if unknown.ndim == 2 else "trips"
+        notes.append(f"{int(unknown.sum())} of {unknown.size} {kind} unknown (no data; never "
+                     f"counted feasible), first {stamp}: {_unknown_words(one, position)}")
+    if "rao_clamped" in evaluated and "phase" in evaluated:
+        at_sea = (evaluated["phase"] >= 0).values
+        clamped = np.asarray(evaluated["rao_clamped"].values, dtype=bool)
+        at_sea = np.broadcast_to(at_sea, clamped.shape)
+        hit = clamped & at_sea
+        if hit.any():
+            causes = []
+            if rao is not None:
+                for name, variable, coord, unit in (
+                        ("depth", "depth", "depth", "m"),
+                        ("speed through the water", "speed_through_water", "speed", "m/s")):
+                    value = np.asarray(evaluated[variable].values, dtype=float)
+                    lo, hi = float(rao[coord].min()), float(rao[coord].max())
+                    out = hit & ((value < lo) | (value > hi))
+                    if out.any():
+                        seen = value[out]
+                        causes.append(f"{name} {seen.min():.2f}–{seen.max():.2f} {unit}, table "
+                                      f"{lo:.2f}–{hi:.2f} {unit}: {int(out.sum())} states")
+            share = 100.0 * hit.sum() / max(int(at_sea.sum()), 1)
+            why = f" ({'; '.join(causes)})" if causes else ""
+            notes.append(f"{int(hit.sum())} of {int(at_sea.sum())} states at sea ({share:.0f} %) "
+                         f"lie outside the RAO table{why} and were clamped to its edge "
+                         "(rao_clamped)")
+    return notes
 
 
 # --------------------------------------------------------------------------------------------
