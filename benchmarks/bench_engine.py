@@ -46,31 +46,34 @@ def random_states(n, rng, rao):
 
 
 def per_state_loop(rao, states, omega, bow_x, bow_y):
-    """The naive reference: one state at a time, xarray interpolation of the complex RAO."""
+    """The plain reference: one state at a time with xarray, the same physics as the engine
+    (|H|² of heave and of the bow point formed on the RAO nodes, interpolated linearly)."""
     full = vessel.mirror_headings(rao) if float(rao.heading.max()) <= 180 else rao
     wrap = full.isel(heading=[0]).assign_coords(heading=[360.0])  # close the circle
     full = xr.concat([full, wrap], dim="heading")
+    h = full["rao"]
+    bow = h.sel(dof="heave") - bow_x * h.sel(dof="pitch") + bow_y * h.sel(dof="roll")
+    power = xr.concat([np.abs(h.sel(dof="heave")) ** 2, np.abs(bow) ** 2], dim="channel")
+    # onto the engine's ω grid as the engine does (amplitude linear in ω, zero above the table)
+    power = np.sqrt(power).interp(omega=omega, kwargs={"fill_value": 0.0}) ** 2
     msi = np.empty(len(states))
-    bow = np.empty(len(states))
+    bow_sig = np.empty(len(states))
     for i in range(len(states)):
         m = np.zeros(3)
         mb = 0.0
         for p in range(2):
             if states.hs[i, p] <= 0:
                 continue
-            h = full["rao"].interp(depth=states.depth[i], speed=states.speed[i],
-                                   heading=states.beta[i, p] % 360.0)
-            h = h.interp(omega=omega, kwargs={"fill_value": 0.0})
-            h3, h4, h5 = (h.sel(dof=d).values for d in ("heave", "roll", "pitch"))
-            hb = response.point_transfer_function(h3, h4, h5, x=bow_x, y=bow_y)
+            pw = power.interp(depth=states.depth[i], speed=states.speed[i],
+                              heading=states.beta[i, p] % 360.0).values
             s = spectra.jonswap(omega, states.hs[i, p], states.tp[i, p])
             we = spectra.encounter_frequency(omega, states.speed[i], states.beta[i, p],
                                              states.depth[i])  # fmt: skip
-            m += response.response_moments(omega, s, np.abs(h3), we)
-            mb += response.response_moments(omega, s, np.abs(hb), we, orders=(0,))[0]
+            m += response.response_moments(omega, s, np.sqrt(pw[0]), we)
+            mb += response.response_moments(omega, s, np.sqrt(pw[1]), we, orders=(0,))[0]
         msi[i] = comfort.msi_from_moments(m[1], m[2])
-        bow[i] = response.significant_amplitude(mb)
-    return msi, bow
+        bow_sig[i] = response.significant_amplitude(mb)
+    return msi, bow_sig
 
 
 def main(argv=None):
@@ -104,7 +107,7 @@ def main(argv=None):
     sc = engine.motion_summary(tables, mc)
     t_cached = time.perf_counter() - t0
 
-    # the loop interpolates real/imag parts (xarray), the engine amplitudes: compare loosely
+    # same physics: the two must agree to the engine's table round-off
     agree = np.median(np.abs(bow_loop / s["bow"][: len(sub)] - 1))
     agree_msi = np.median(np.abs(msi_loop - s["msi"][: len(sub)]))
     big = s["msi"] > 1
@@ -120,8 +123,8 @@ def main(argv=None):
           f"tables once), {t_direct / t_cached:.0f}× faster than direct")
     p99 = np.percentile(rel_cached, 99)
     print(f"cached vs direct MSI (MSI > 1 %): p99 relative error {p99:.2%}")
-    print(f"loop vs direct: bow heave median relative difference {agree:.2%}, MSI median "
-          f"difference {agree_msi:.3f} %-points (real/imag vs amplitude interpolation)")
+    print(f"loop vs direct (same physics): bow heave median relative difference {agree:.1e}, "
+          f"MSI median difference {agree_msi:.1e} %-points")
 
 
 if __name__ == "__main__":
