@@ -64,7 +64,9 @@ def _cmd_run(args):
     sc = Scenario.from_toml(args.scenario)
     if args.engine:
         sc.engine = args.engine
-    if args.dask or args.chunk_days or args.resume or args.trips_only:
+    # farms and fleets (site/vessel dims) and long runs go through owm_panel.runs
+    if (args.dask or args.chunk_days or args.resume or args.trips_only or sc.farm_layout
+            or sc.vessels):
         return _cmd_run_chunked(args, sc)
     if args.out:
         _check_out(args.out)  # before the run, not after an hour of it
@@ -92,7 +94,7 @@ def _cmd_run(args):
 def _dask_client(spec):
     """A ``distributed.Client`` for ``local``, ``local:N`` or a scheduler address."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         raise OwmError("--dask needs the 'distributed' package; expected it installed "
                        "(pip install 'owm_panel[distributed]')") from None
@@ -100,8 +102,9 @@ def _dask_client(spec):
         n = spec.partition(":")[2] or "2"
         if not n.isdigit() or int(n) < 1:
             raise OwmError(f"--dask {spec!r}: worker count {n!r}; expected local:N with N ≥ 1")
-        cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        from .runs import local_cluster
+
+        cluster = local_cluster(int(n))
         return Client(cluster), cluster
     if "://" not in spec:
         raise OwmError(f"--dask {spec!r}; expected local, local:N or a scheduler address such "
@@ -121,8 +124,8 @@ def _cmd_run_chunked(args, sc):
     from . import runs, windows
 
     if not args.out:
-        raise OwmError("run --chunk-days/--resume/--dask/--trips-only writes its results "
-                       "chunk by chunk; expected --out FILE")
+        raise OwmError("run --chunk-days/--resume/--dask/--trips-only (and a farm or fleet "
+                       "scenario) writes its results chunk by chunk; expected --out FILE")
     client = cluster = None
     if args.dask:
         client, cluster = _dask_client(args.dask)

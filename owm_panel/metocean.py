@@ -75,6 +75,7 @@ __all__ = [
     "land_crossings",
     "open_bathymetry",
     "open_metocean",
+    "probe_netcdf",
     "read_cmems",
     "read_era5",
     "read_nora3",
@@ -145,8 +146,8 @@ def _name(path) -> str:
     return Path(path).name
 
 
-def _fail(path, message: str) -> DataFileError:
-    return DataFileError(f"metocean file '{_name(path)}': {message}")
+def _fail(path, message: str, *, kind: str = "metocean") -> DataFileError:
+    return DataFileError(f"{kind} file '{_name(path)}': {message}")
 
 
 def _timestamp(value) -> str:
@@ -158,7 +159,7 @@ def _canonical_unit(name: str) -> str:
 
 
 def _convert_units(da: xr.DataArray, unit: str, *, path, variable: str,
-                   notes: list) -> xr.DataArray:  # fmt: skip
+                   notes: list, kind: str = "metocean") -> xr.DataArray:  # fmt: skip
     """Return ``da`` in ``unit`` (m, s, degree or m s-1) from its ``units`` attribute.
 
     A missing ``units`` attribute is read as the source's documented unit (recorded in
@@ -175,7 +176,7 @@ def _convert_units(da: xr.DataArray, unit: str, *, path, variable: str,
             raise _fail(
                 path,
                 f"variable '{variable}' has units '{found}'; expected {unit} "
-                f"(one of: {', '.join(_UNIT_ALIASES[unit])})",
+                f"(one of: {', '.join(_UNIT_ALIASES[unit])})", kind=kind,
             )
     out = da.astype(np.float64) * factor if factor != 1.0 else da.astype(np.float64)
     out.attrs = {}
@@ -247,15 +248,90 @@ def _as_timedelta(value, what: str) -> pd.Timedelta:
 # coordinates and time axis
 
 
-def _open_netcdf(path, *, chunks=None) -> xr.Dataset:
+# Run in a child process: opens a NetCDF file and reads every group's and variable's
+# metadata. netCDF-C 4.10 / HDF5 2.2 free a handle twice when they close a file after failing
+# to read a corrupt attribute, which kills the interpreter: the child meets it instead.
+_PROBE = """
+import os, sys
+import netCDF4
+try:
+    ds = netCDF4.Dataset(sys.argv[1])
+except Exception as exc:
+    print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    sys.exit(0)  # not NetCDF at all: the reader says so, nothing is left open
+def walk(group):
+    for name in group.ncattrs():
+        group.getncattr(name)
+    for var in group.variables.values():
+        var.dimensions, var.dtype, var.shape
+        for name in var.ncattrs():
+            var.getncattr(name)
+    for sub in group.groups.values():
+        walk(sub)
+try:
+    walk(ds)
+except Exception as exc:
+    print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, flush=True)
+    os._exit(3)  # never close a handle after such an error: that is what crashes
+ds.close()
+"""
+
+
+@lru_cache(maxsize=64)
+def _probe(key) -> str | None:
+    import subprocess
+    import sys
+
+    try:
+        done = subprocess.run([sys.executable, "-c", _PROBE, key[0]], capture_output=True,
+                              text=True, timeout=120)
+    except subprocess.TimeoutExpired:
+        return "the NetCDF library did not finish reading its header in 120 s"
+    if done.returncode == 0:
+        return None
+    if done.returncode == 3:
+        return f"a corrupt header or attribute: {done.stdout.strip()}"
+    return f"the NetCDF library crashed reading it (exit {done.returncode})"
+
+
+def probe_netcdf(path, *, kind: str = "metocean") -> None:
+    """Raise :class:`DataFileError` if reading the metadata of a NetCDF file would fail in a
+    way that crashes the interpreter (a corrupt HDF5 attribute); checked once per file state
+    in a child process (about 0.3 s).
+
+    Parameters
+    ----------
+    path : str or path-like
+        File; files without an HDF5 (NetCDF-4) signature are left to the readers.
+    kind : str, default "metocean"
+        Word naming the file in the message (``"bathymetry"``, ``"RAO"``, ``"results"``).
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+        st = path.stat()
+    except OSError:
+        return  # the reader names a missing or unreadable file
+    if head != b"\x89HDF\r\n\x1a\n":
+        return  # classic NetCDF has no HDF5 heap: the crash needs an HDF5 (NetCDF-4) file
+    why = _probe((str(path.resolve()), st.st_size, st.st_mtime_ns))
+    if why is not None:
+        raise DataFileError(f"{kind} file '{path.name}': cannot be read as NetCDF ({why}); "
+                            "expected an intact NetCDF file")
+
+
+def _open_netcdf(path, *, chunks=None, kind="metocean") -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
-        raise DataFileError(f"metocean file '{path}': no such file")
+        raise DataFileError(f"{kind} file '{path}': no such file")
+    probe_netcdf(path, kind=kind)
     try:
         return xr.open_dataset(path, chunks=chunks)
-    except (OSError, ValueError, RuntimeError) as exc:
+    except Exception as exc:  # netCDF4/HDF5 raise many types for a corrupt file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise _fail(path, f"cannot be read as NetCDF ({first}); expected a NetCDF file") from None
+        raise _fail(path, f"cannot be read as NetCDF ({first}); expected a NetCDF file",
+                    kind=kind) from None
 
 
 def _standardise_coords(ds: xr.Dataset, path) -> xr.Dataset:
@@ -1208,7 +1284,7 @@ def open_bathymetry(path, *, chunks=None) -> xr.Dataset:
         ``sign_convention``.
     """
     path = Path(path)
-    ds = _open_netcdf(path, chunks=chunks)
+    ds = _open_netcdf(path, chunks=chunks, kind="bathymetry")
     schema = ds.attrs.get("owm_panel_schema")
     if schema is not None and schema != BATHYMETRY_SCHEMA:
         raise DataFileError(f"bathymetry file '{path.name}': owm_panel_schema is {schema!r}; "
@@ -1232,7 +1308,7 @@ def open_bathymetry(path, *, chunks=None) -> xr.Dataset:
                             f"'{positive}'; expected 'up' or 'down'")  # fmt: skip
     if not positive:
         positive = "down" if name in ("depth", "bathymetry", "DEPTH") else "up"
-    values = _convert_units(da, "m", path=path, variable=name, notes=[])
+    values = _convert_units(da, "m", path=path, variable=name, notes=[], kind="bathymetry")
     elevation = values if positive == "up" else -values
     out = xr.Dataset({"elevation": elevation.transpose(*_SPATIAL)})
     for dim in _SPATIAL:

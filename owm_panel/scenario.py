@@ -362,18 +362,39 @@ class Scenario(param.Parameterized):
             + np.timedelta64(int(self.max_time_at_sea_hours * 3600), "s"),
         )
         eng = self.make_engine(rao)
+        return self.simulate(met, bathy, eng, progress=progress, window_grid=window_grid)
+
+    def simulate(self, met, bathy, eng, *, departures=None, scenario_text=None, progress=None,
+                 window_grid=True) -> Results:
+        """Simulate and judge the plan on given inputs (what :meth:`run` does after loading and
+        checking them; the chunked runner calls it per chunk).
+
+        Parameters
+        ----------
+        met, bathy : xarray.Dataset
+            Metocean (may have a ``member`` dim) and bathymetry.
+        eng : DirectEngine or CachedEngine
+            Response engine (:meth:`make_engine`).
+        departures : array-like of datetime64, optional
+            Default :meth:`departures`.
+        scenario_text : str, optional
+            Stored in the results; default the scenario's own TOML.
+        """
+        out, back = self.routes()
         common = dict(
-            route_out=out, route_in=back, departures=self.departures(),
+            route_out=out, route_in=back,
+            departures=self.departures() if departures is None else departures,
             operation_s=self.operation_hours * 3600.0, time_step_s=self.time_step_s,
             landings=tuple(self.landings), measure=self.msi_measure, msi_channel=self.msi_point,
-            scenario_text=self.to_toml(), progress=progress,
+            scenario_text=self.to_toml() if scenario_text is None else scenario_text,
+            progress=progress,
         )
         rule = self.speed_rule()
         if rule is None:
             trips = simulate_trips(met, bathy, eng, **common)
         else:
             trips = simulate_adaptive(met, bathy, eng, rule=rule, **common)
-        evaluated = _per_member(trips, lambda t: self._judge(t))
+        evaluated = _per_member(trips, self._judge)
         comps = self.components(met, bathy, eng) if window_grid else None
         grid = comps.grid(self.criteria()) if comps is not None else None
         return Results(scenario=self, trips=evaluated, grid=grid, components=comps)
@@ -620,6 +641,8 @@ def _expected(p, unit):
         lo, hi = p.bounds
         inc = getattr(p, "inclusive_bounds", (True, True))
         kind = "an integer" if isinstance(p, param.Integer) else "a number"
+        if hi is None or lo is None:  # a one-sided bound, e.g. a seed ≥ 0
+            return f"{kind} {'≥' if hi is None else '≤'} {lo if hi is None else hi:g}{u}"
         return f"{kind} in {'[' if inc[0] else '('}{lo:g}, {hi:g}{']' if inc[1] else ')'}{u}"
     if isinstance(p, param.Range):
         lo, hi = p.bounds
@@ -647,11 +670,20 @@ def _keys(paths):
 @lru_cache(maxsize=16)
 def _open_cached(keys, kind):
     paths = [k[0] for k in keys]
-    if kind == "metocean":
-        return metocean.open_metocean(paths if len(paths) > 1 else paths[0]).load()
-    if kind == "bathymetry":
-        return metocean.open_bathymetry(paths[0]).load()
-    return vessel.read_rao(paths[0])
+    try:
+        if kind == "metocean":
+            return metocean.open_metocean(paths if len(paths) > 1 else paths[0]).load()
+        if kind == "bathymetry":
+            return metocean.open_bathymetry(paths[0]).load()
+        return vessel.read_rao(paths[0])
+    except OwmError:
+        raise
+    except (OSError, RuntimeError, ValueError, AttributeError, KeyError, IndexError) as exc:
+        # netCDF4/HDF5 errors of a corrupt chunk surface only when the values are read
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        names = ", ".join(f"'{Path(q).name}'" for q in paths)
+        raise DataFileError(f"{kind} file {names}: cannot be read ({first}); expected an intact "
+                            "NetCDF file (a truncated or corrupted file?)") from None
 
 
 _TABLES: dict = {}
@@ -738,13 +770,15 @@ def _for_netcdf(ds: xr.Dataset) -> xr.Dataset:
 def load_results(path):
     """Read a results file written by :meth:`Results.save` as (trips, grid)."""
     path = Path(path)
+    metocean.probe_netcdf(path, kind="results")  # a corrupt HDF5 attribute would crash Python
     try:
         trips = xr.load_dataset(path)
     except FileNotFoundError:
         raise DataFileError(f"results file '{path}' does not exist") from None
-    except (OSError, ValueError) as exc:
+    except Exception as exc:  # netCDF4/HDF5 raise many types for a corrupt file
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise DataFileError(
-            f"results file '{path}' cannot be read ({exc}); expected a NetCDF file written by "
+            f"results file '{path}' cannot be read ({first}); expected a NetCDF file written by "
             "owm-panel run (a truncated file or another format)") from None
     schema = trips.attrs.get("owm_panel_schema")
     if schema != "trips/1":
@@ -753,8 +787,16 @@ def load_results(path):
             "(a file from another tool or version)")
     try:
         grid = xr.load_dataset(path, group="windows")
-    except (OSError, ValueError, KeyError):
+    except OSError as exc:
+        if "group not found" not in str(exc).lower():
+            raise DataFileError(f"results file '{path}': group 'windows' cannot be read "
+                                f"({str(exc).splitlines()[0]}); expected the window grid written "
+                                "by owm-panel run") from None
         grid = None
+    except Exception as exc:  # a corrupt group: netCDF4 raises many types
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise DataFileError(f"results file '{path}': group 'windows' cannot be read ({first}); "
+                            "expected the window grid written by owm-panel run") from None
     for ds in (trips, grid):
         if ds is None:
             continue

@@ -341,7 +341,10 @@ def validate_rao(ds, *, source="<memory>"):
     bad = ~np.isfinite(values)
     if np.any(bad):
         where = np.argwhere(bad)[0]
-        at = ", ".join(f"{d}={ds[d].values[i]}" for d, i in zip(_DIMS, where, strict=True))
+        # coordinates rounded for the reader: 4.63, not 4.630000000000001
+        at = ", ".join(f"{d}={v if isinstance(v, str) else round(float(v), 6)}"
+                       for d, v in ((d, ds[d].values[i]) for d, i in zip(_DIMS, where,
+                                                                          strict=True)))
         _fail(source, f"variable 'rao' has value {values[tuple(where)]} at {at}; expected "
               "finite numbers")
     for key, expected in (("phase_convention", PHASE_CONVENTION),
@@ -486,11 +489,15 @@ def _detect_format(path):
 
 
 def _open_netcdf(path):
+    from .metocean import probe_netcdf
+
+    probe_netcdf(path, kind="RAO")  # a corrupt HDF5 attribute would crash the interpreter
     try:
         with xr.open_dataset(path) as ds:
             return ds.load()
-    except (OSError, ValueError) as err:
-        raise DataFileError(f"RAO file '{path}': cannot be opened as NetCDF ({err}); expected "
+    except Exception as err:  # netCDF4/HDF5 raise many types for a corrupt file
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise DataFileError(f"RAO file '{path}': cannot be opened as NetCDF ({first}); expected "
                             "a NetCDF file") from None
 
 

@@ -651,16 +651,24 @@ def daily_table(evaluated: xr.Dataset) -> pd.DataFrame:
         Indexed by ``date`` (UTC day of departure), columns ``departures``, ``feasible``,
         ``not_feasible`` (judged and failed), ``unknown`` (counted apart, never feasible) and
         ``feasible_departures`` (space-separated HH:MM UTC, ``""`` if none).
+
+        With a ``member`` dim (ensembles) ``feasible``, ``not_feasible`` and ``unknown`` count
+        member trips (they add up to ``departures × members``, column ``members``) and
+        ``feasible_departures`` lists the departures feasible in every member.
     """
     for name in ("departure", "feasible", "unknown"):
         if name not in evaluated:
             raise DataFileError(f"daily_table: variable '{name}' is missing; expected the output "
                                 "of evaluate_trips")
     departure = pd.DatetimeIndex(evaluated["departure"].values)
-    feasible = evaluated["feasible"].values.astype(bool)
-    unknown = evaluated["unknown"].values.astype(bool)
-    frame = pd.DataFrame({"date": departure.normalize(), "feasible": feasible,
-                          "unknown": unknown, "not_feasible": ~feasible & ~unknown,
+    members = evaluated.sizes.get("member", 0)
+    flags = {name: evaluated[name].transpose(..., "trip").values.astype(bool).reshape(
+        -1, departure.size) for name in ("feasible", "unknown")}  # (members or 1, trip)
+    feasible, unknown = flags["feasible"], flags["unknown"]
+    frame = pd.DataFrame({"date": departure.normalize(), "feasible": feasible.sum(axis=0),
+                          "unknown": unknown.sum(axis=0),
+                          "not_feasible": (~feasible & ~unknown).sum(axis=0),
+                          "always": feasible.all(axis=0),
                           "clock": departure.strftime("%H:%M")})
     grouped = frame.groupby("date", sort=True)
     table = pd.DataFrame({
@@ -669,7 +677,9 @@ def daily_table(evaluated: xr.Dataset) -> pd.DataFrame:
         "not_feasible": grouped["not_feasible"].sum(),
         "unknown": grouped["unknown"].sum(),
     }).astype(int)
-    hours = frame[frame["feasible"]].sort_values("clock").groupby("date")["clock"].agg(" ".join)
+    if members:
+        table.insert(1, "members", members)
+    hours = frame[frame["always"]].sort_values("clock").groupby("date")["clock"].agg(" ".join)
     table["feasible_departures"] = hours.reindex(table.index, fill_value="")
     return table
 
@@ -708,8 +718,9 @@ def data_notes(evaluated: xr.Dataset, *, rao: xr.Dataset | None = None) -> list[
         departure = one["departure"].values[position]
         stamp = np.datetime_as_string(np.datetime64(departure, "m"), unit="m").replace("T", " ")
         kind = "member trips" if unknown.ndim == 2 else "trips"
+        why = f": {_unknown_words(one, position)}" if "unknown_phase" in one else ""
         notes.append(f"{int(unknown.sum())} of {unknown.size} {kind} unknown (no data; never "
-                     f"counted feasible), first {stamp}: {_unknown_words(one, position)}")
+                     f"counted feasible), first {stamp}{why}")
     if "rao_clamped" in evaluated and "phase" in evaluated:
         at_sea = (evaluated["phase"] >= 0).values
         clamped = np.asarray(evaluated["rao_clamped"].values, dtype=bool)

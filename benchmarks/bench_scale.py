@@ -1,0 +1,163 @@
+"""Benchmark (issue 8): long hindcasts on one core, and a 2-worker Dask LocalCluster.
+
+Prints, in one run: trips per second on one core for the shipped 6-month hindcast and the
+30-year synthetic hindcast (7 departures a day, ≈ 75,000 trips), the cost per trip (slope of a
+linear fit of the run time against the number of trips over 0.5, 5 and 30 years), the peak
+memory (RSS) of each run, and the speed-up of a 2-worker LocalCluster over one process.
+
+Every measurement runs in its own process (its peak RSS is its own, BLAS pinned to one thread).
+The long hindcast is generated first if missing (``owm-panel sample-data --long-hindcast``).
+Results are per-trip only (``keep_steps=False``): 30 years of per-step data would be ~9 GB.
+
+    python benchmarks/bench_scale.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "sample_data"
+LONG = SAMPLES / "long_hindcast"
+LONG_PERIOD = ("1990-10-01T00:00", "2020-04-01T00:00")
+
+#: name → (metocean, first day, last day)
+CASES = {
+    "6-month sample": ("sample", "2018-10-01", "2019-03-31"),
+    "0.5 year": ("long", "1990-10-01", "1991-03-31"),
+    "5 years": ("long", "1990-10-01", "1995-09-30"),
+    "30 years": ("long", "1990-10-01", "2020-03-31"),
+}
+
+
+def scenario(kind, start, end):
+    from owm_panel.scenario import Scenario
+
+    sc = Scenario.from_toml(SAMPLES / "horns_rev3_hindcast.toml")
+    if kind == "long":
+        # the files of the years the period touches (4 a year), as a user would list them
+        years = range(int(start[:4]), int(end[:4]) + 1)
+        sc.metocean = [str(p) for p in sorted(LONG.glob("hindcast_*.nc"))
+                       if int(p.name.split("_")[1]) in years]
+    sc.start, sc.end = dt.date.fromisoformat(start), dt.date.fromisoformat(end)
+    return sc
+
+
+def measure(case, workers, chunk_days):
+    """One run in this process: JSON with trips, seconds and peak RSS."""
+    from owm_panel import runs
+
+    sc = scenario(*CASES[case])
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.nc"
+        client = cluster = None
+        if workers:
+            from distributed import Client
+
+            cluster = runs.local_cluster(workers)
+            client = Client(cluster)
+            client.run(lambda: None)  # workers up before the clock starts
+            w0 = client.run(time.process_time)
+        t0, c0 = time.perf_counter(), time.process_time()
+        runs.run_chunked(sc, out=out, chunk_days=chunk_days, client=client, window_grid=False,
+                         keep_steps=False)
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+        workers_cpu = []
+        if client is not None:
+            w1 = client.run(time.process_time)
+            workers_cpu = [w1[k] - w0[k] for k in w0]
+            client.close()
+            cluster.close()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"trips": int(sc.departures().size), "seconds": seconds, "cpu": cpu,
+                      "rss_mib": rss, "workers_cpu": workers_cpu}))
+
+
+def spawn(case, *, workers=0, chunk_days=60):
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    proc = subprocess.run(
+        [sys.executable, __file__, "--measure", case, "--workers", str(workers),
+         "--chunk-days", str(chunk_days)],
+        capture_output=True, text=True, env=env, check=False,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"{case}: {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--measure", help=argparse.SUPPRESS)
+    ap.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--chunk-days", type=int, default=60, help="days per chunk (default 60)")
+    ap.add_argument("--quick", action="store_true", help="skip the 30-year run")
+    args = ap.parse_args(argv)
+    if args.measure:
+        return measure(args.measure, args.workers, args.chunk_days)
+
+    if not any(LONG.glob("hindcast_*.nc")):
+        from owm_panel import runs
+
+        t0 = time.perf_counter()
+        paths = runs.write_long_hindcast(LONG, start=LONG_PERIOD[0], end=LONG_PERIOD[1],
+                                         rng=np.random.default_rng(8))
+        print(f"long hindcast generated: {len(paths)} files in {time.perf_counter() - t0:.0f} s")
+    size = sum(p.stat().st_size for p in LONG.glob("hindcast_*.nc")) / 2**20
+    print(f"long hindcast: {len(list(LONG.glob('hindcast_*.nc')))} files, {size:.0f} MiB, "
+          f"{LONG_PERIOD[0][:10]} – {LONG_PERIOD[1][:10]} (4 files a year, 0.2° × 0.1° grid)")
+    print(f"one core, chunks of {args.chunk_days} days, per-trip results, no window grid:")
+    rows = {}
+    for case in CASES:
+        if args.quick and case == "30 years":
+            continue
+        r = spawn(case, chunk_days=args.chunk_days)
+        rows[case] = r
+        print(f"  {case:15s}: {r['trips']:6d} trips in {r['seconds']:6.1f} s wall = "
+              f"{r['trips'] / r['seconds']:5.0f} trips/s; {r['cpu']:6.1f} s CPU = "
+              f"{r['trips'] / r['cpu']:5.0f} trips/s; peak RSS {r['rss_mib']:5.0f} MiB")
+    long = [r for c, r in rows.items() if c != "6-month sample"]
+    n = np.array([r["trips"] for r in long], dtype=float)
+    t = np.array([r["cpu"] for r in long])  # CPU time: the cost, whatever else runs
+    slope, intercept = np.polyfit(n, t, 1)
+    pred = slope * n + intercept
+    worst = np.max(np.abs(pred - t) / t)
+    print(f"  CPU cost ≈ {intercept:.1f} s + {slope * 1e3:.2f} ms × trips (fit over "
+          f"{', '.join(str(int(x)) for x in n)} trips; worst residual {worst:.0%}): linear")
+    if "30 years" in rows:
+        r = rows["30 years"]
+        ok_t, ok_c, ok_m = r["seconds"] < 180, r["cpu"] < 180, r["rss_mib"] < 2048
+        print(f"  targets 30 years: < 180 s wall {'met' if ok_t else 'MISSED'}, < 180 s of one "
+              f"core {'met' if ok_c else 'MISSED'}, < 2 GiB {'met' if ok_m else 'MISSED'}")
+
+    case = "5 years"
+    one = rows[case] if case in rows else spawn(case, chunk_days=args.chunk_days)
+    two = spawn(case, workers=2, chunk_days=args.chunk_days)
+    speedup = one["seconds"] / two["seconds"]
+    print(f"LocalCluster, 2 worker processes, {case} ({two['trips']} trips): "
+          f"{two['seconds']:.1f} s vs {one['seconds']:.1f} s in one process = "
+          f"{speedup:.2f}× wall (target ≥ 1.7×); client peak RSS {two['rss_mib']:.0f} MiB")
+    # CPU accounting, independent of what else runs: the work each process did
+    busiest = max(two["workers_cpu"])
+    lo, hi = one["cpu"] / (busiest + two["cpu"]), one["cpu"] / max(busiest, two["cpu"])
+    print(f"  CPU: one process {one['cpu']:.1f} s; cluster: workers "
+          f"{' + '.join(f'{w:.1f}' for w in two['workers_cpu'])} s, client {two['cpu']:.1f} s "
+          f"(opening the files, assembling) → on 2 idle cores between {lo:.2f}× (client work "
+          f"never overlapping the workers') and {hi:.2f}× (fully overlapping)")
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end "
+          "(other processes share them: wall times and the speed-up depend on it)")
+    return None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,748 @@
+"""Long runs: decades of hindcast, whole farms and fleets, chunked, resumable and distributed.
+
+A scenario's departures are split into chunks of whole days. Each chunk needs only the slab of
+metocean times it covers, so the metocean files are opened lazily (xarray + dask) and a chunk
+loads just its slab: peak memory does not grow with the length of the hindcast. Every chunk is
+simulated exactly as :meth:`owm_panel.scenario.Scenario.run` simulates the whole period (trips
+are independent of each other), written to a part file in a temporary folder beside the output,
+and the parts are assembled into the output file at the end through a temporary name and
+``os.replace``. An interrupted run leaves no file at the output path; its completed parts are
+kept, and ``resume=True`` reuses them — the result is identical to an uninterrupted run.
+
+The chunks may run on a ``dask.distributed`` cluster. The response engines (RAO tables and the
+cached moment tables, built once on the client) and the bathymetry are scattered to every
+worker once; each task receives its metocean slab, so workers need no access to the files.
+
+Farms and fleets: a scenario may list the turbines of a farm (``[farm] layout = "…csv"`` with
+longitude/latitude columns) and several vessels (``[data] vessels = [...]``). The route to a
+turbine is the common track (``route.out``, ending at the farm) plus the in-farm leg to the
+turbine; the results gain ``site`` and ``vessel`` dimensions. A scenario with one site and one
+vessel keeps the layout of :meth:`Scenario.run`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import dask
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from . import __version__, metocean, vessel
+from .errors import DataFileError, InputError, ScenarioError
+from .route import GEOD
+from .scenario import Scenario, _keys, write_groups
+
+__all__ = [
+    "Site",
+    "farm_sites",
+    "local_cluster",
+    "open_inputs",
+    "read_layout",
+    "run_chunked",
+    "site_scenarios",
+    "vessel_scenarios",
+    "write_long_hindcast",
+]
+
+#: Format of the folder of parts (a change makes older parts unusable for ``resume``).
+PARTS_FORMAT = "owm_panel-parts/1"
+
+_LON_COLUMNS = ("longitude", "lon", "long", "x")
+_LAT_COLUMNS = ("latitude", "lat", "y")
+_ID_COLUMNS = ("id", "name", "site", "turbine")
+
+
+# --------------------------------------------------------------------------------------------
+# farms and fleets
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Site:
+    """A turbine of a farm: its label and position. [°E, °N]"""
+
+    name: str
+    lon: float
+    lat: float
+
+
+def read_layout(path, *, sites=None) -> list[Site]:
+    """Read the turbines of a farm layout CSV.
+
+    Parameters
+    ----------
+    path : str or path-like
+        CSV with a header naming a longitude column (``longitude``/``lon``/``x``) and a latitude
+        column (``latitude``/``lat``/``y``) in degrees, and optionally an ``id``/``name`` column
+        and a ``type`` column; with a ``type`` column only the rows of type ``turbine`` are
+        sites (a substation is not visited by the CTV).
+    sites : sequence of str, optional
+        Keep these ids only, in this order; default every turbine.
+
+    Returns
+    -------
+    list of Site
+    """
+    path = Path(path)
+    try:
+        frame = pd.read_csv(path, encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise DataFileError(f"farm layout '{path}' does not exist") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"farm layout '{path}' is not a readable CSV ({exc}); expected a "
+                            "header with longitude and latitude columns") from None
+    cols = {c.strip().lower(): c for c in frame.columns}
+
+    def column(options, what):
+        for o in options:
+            if o in cols:
+                return cols[o]
+        if what is None:
+            return None
+        raise DataFileError(f"farm layout '{path}': no {what} column (found "
+                            f"{', '.join(frame.columns)}); expected one of {', '.join(options)}")
+
+    lon_c, lat_c = column(_LON_COLUMNS, "longitude"), column(_LAT_COLUMNS, "latitude")
+    id_c = column(_ID_COLUMNS, None)
+    if "type" in cols:
+        frame = frame[frame[cols["type"]].astype(str).str.strip().str.lower() == "turbine"]
+    names = (frame[id_c].astype(str).str.strip() if id_c is not None
+             else pd.Series([f"T{i + 1:03d}" for i in range(len(frame))], index=frame.index))
+    lon = pd.to_numeric(frame[lon_c], errors="coerce")
+    lat = pd.to_numeric(frame[lat_c], errors="coerce")
+    for series, col, lo, hi in ((lon, lon_c, -180.0, 360.0), (lat, lat_c, -90.0, 90.0)):
+        bad = ~series.between(lo, hi)
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            raw = frame[col].iloc[row]
+            shown = repr(raw) if isinstance(raw, str) else f"{float(raw):g}"
+            raise DataFileError(f"farm layout '{path}': column '{col}' row {row + 2} = {shown}; "
+                                f"expected degrees in [{lo:g}, {hi:g}]")
+    out = [Site(str(n), float(x), float(y)) for n, x, y in zip(names, lon, lat, strict=True)]
+    if not out:
+        raise DataFileError(f"farm layout '{path}' lists no turbine; expected at least one row")
+    dup = names[names.duplicated()]
+    if len(dup):
+        raise DataFileError(f"farm layout '{path}': site id {dup.iloc[0]!r} appears twice; "
+                            "expected unique ids")
+    if sites:
+        by_name = {s.name: s for s in out}
+        missing = [s for s in sites if s not in by_name]
+        if missing:
+            raise ScenarioError(f"farm layout '{path}' has no site {missing[0]!r}; expected one "
+                                f"of {', '.join(list(by_name)[:10])}…")
+        out = [by_name[s] for s in sites]
+    return out
+
+
+def farm_sites(scenario: Scenario) -> list[Site] | None:
+    """The scenario's sites (``farm.layout``), or ``None`` for a single-site scenario."""
+    layout = getattr(scenario, "farm_layout", None)
+    if not layout:
+        return None
+    return read_layout(scenario.path(layout), sites=getattr(scenario, "farm_sites", None))
+
+
+def site_scenarios(scenario: Scenario) -> list[tuple[str, Scenario]]:
+    """One single-site scenario per turbine: the common track plus the in-farm leg.
+
+    The common track is ``route.out``; it ends at the farm (its last point). Each site's
+    sail-out adds the leg from there to the turbine at ``farm.speed_kn`` (default: the speed of
+    the last leg of the common track); the sail-in starts with the same leg back, then follows
+    ``route.back`` or the common track reversed at ``route.back_speed_kn``. A turbine less than
+    1 m from the end of the common track adds no leg.
+
+    Returns
+    -------
+    list of (str, Scenario)
+        ``[(site name, scenario)]``; ``[("", scenario)]`` for a single-site scenario.
+    """
+    sites = farm_sites(scenario)
+    if sites is None:
+        return [("", scenario)]
+    common = [list(p) for p in scenario.route_out]
+    speed = getattr(scenario, "farm_speed_kn", None) or float(common[-2][2])
+    end_lon, end_lat = float(common[-1][0]), float(common[-1][1])
+    if scenario.route_back:
+        back_common = [list(p) for p in scenario.route_back]
+    else:
+        # as Scenario.routes: one speed back, or each leg's own speed when none is given
+        n = len(common)
+        back_common = [[common[j][0], common[j][1],
+                        scenario.back_speed_kn if scenario.back_speed_kn is not None
+                        else common[j - 1][2]] for j in range(n - 1, 0, -1)]
+        back_common.append([common[0][0], common[0][1], 0.0])
+    out = []
+    for s in sites:
+        _, _, dist = GEOD.inv(end_lon, end_lat, s.lon, s.lat)
+        sc = _copy(scenario, farm_layout=None, farm_sites=None)
+        if dist < 1.0:
+            sc.route_out, sc.route_back = common, back_common
+        else:
+            sc.route_out = [*common[:-1], [end_lon, end_lat, speed], [s.lon, s.lat, 0.0]]
+            sc.route_back = [[s.lon, s.lat, speed], *back_common]
+        out.append((s.name, sc))
+    return out
+
+
+def vessel_scenarios(scenario: Scenario) -> list[tuple[str, Scenario]]:
+    """One scenario per vessel of ``data.vessels`` (``[("", scenario)]`` if it is not set)."""
+    paths = getattr(scenario, "vessels", None)
+    if not paths:
+        return [("", scenario)]
+    names = [Path(p).stem for p in paths]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"scenario '{scenario.title}': 'data.vessels' = {paths!r} has two "
+                            "files of the same name; expected one file name per vessel")
+    return [(n, _copy(scenario, vessel=p, vessels=None)) for n, p in zip(names, paths,
+                                                                         strict=True)]
+
+
+def _copy(scenario: Scenario, **changes) -> Scenario:
+    values = {k: v for k, v in scenario.param.values().items() if k != "name"}
+    values.update({k: v for k, v in changes.items() if k in values})
+    return type(scenario)(**values)
+
+
+# --------------------------------------------------------------------------------------------
+# inputs
+# --------------------------------------------------------------------------------------------
+
+
+def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31):
+    """Metocean opened lazily (dask, ``chunk_hours`` per block), bathymetry loaded.
+
+    Returns
+    -------
+    (xarray.Dataset, xarray.Dataset)
+        Standard metocean dataset (dask-backed) and bathymetry.
+    """
+    paths = [scenario.path(p) for p in scenario.metocean]
+    met = metocean.open_metocean(paths if len(paths) > 1 else paths[0],
+                                 chunks={"time": int(chunk_hours)})
+    # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
+    # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files)
+    (met,) = dask.optimize(met)
+    bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
+    return met, bathy
+
+
+def _slab(met: xr.Dataset, t0, t1) -> xr.Dataset:
+    """The metocean times bracketing [t0, t1] (one record beyond each end), loaded."""
+    times = met["time"].values
+    lo = max(int(np.searchsorted(times, t0, side="right")) - 2, 0)
+    hi = min(int(np.searchsorted(times, t1, side="left")) + 2, times.size)
+    # read here, in this process: with a distributed client as dask's default scheduler the
+    # read would go to the workers, which need not see the files
+    return met.isel(time=slice(lo, hi)).load(scheduler="threads")
+
+
+# --------------------------------------------------------------------------------------------
+# one chunk
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Job:
+    index: int
+    first_day: np.datetime64
+    last_day: np.datetime64
+    trip_offset: int
+
+
+def _simulate(sc: Scenario, met, bathy, eng, departures, *, scenario_text, window_grid):
+    """:meth:`Scenario.simulate` for one site and vessel: (evaluated trips, grid)."""
+    res = sc.simulate(met, bathy, eng, departures=departures, scenario_text=scenario_text,
+                      window_grid=window_grid)  # fmt: skip
+    return res.trips, res.grid
+
+
+def _pad_steps(ds: xr.Dataset, n_step: int) -> xr.Dataset:
+    """Extend ``step`` to ``n_step``: phase −1 (not at sea), NaT, NaN, False after the return."""
+    if "step" not in ds.dims or ds.sizes["step"] == n_step:
+        return ds
+    fill = {}
+    for k, v in ds.data_vars.items():
+        if "step" not in v.dims:
+            continue
+        if k == "phase":
+            fill[k] = -1
+        elif v.dtype == bool:
+            fill[k] = False
+        elif np.issubdtype(v.dtype, np.datetime64):
+            fill[k] = np.datetime64("NaT")
+        else:
+            fill[k] = np.nan
+    return ds.reindex(step=np.arange(n_step), fill_value=fill)
+
+
+def _stack(parts: list[tuple[str, xr.Dataset]], dim: str) -> xr.Dataset:
+    if len(parts) == 1 and parts[0][0] == "":
+        return parts[0][1]
+    n = max(p.sizes.get("step", 0) for _, p in parts)
+    dss = [_pad_steps(p, n) if "step" in p.dims else p for _, p in parts]
+    # every variable gains the dim (even one equal for all sites: the layout stays regular)
+    out = xr.concat(dss, dim=dim, data_vars="all", coords="minimal", compat="override",
+                    combine_attrs="drop_conflicts", join="exact")
+    return out.assign_coords({dim: [name for name, _ in parts]})
+
+
+def _run_chunk(job: _Job, units, met, bathy, engines, *, scenario_text, window_grid,
+               keep_steps):
+    """Simulate every (vessel, site) of one chunk; return (trips, grid) of the chunk."""
+    by_vessel = []
+    grids_v = []
+    for vname, sites in units:
+        eng = engines[vname]
+        per_site, grid_site = [], []
+        for sname, sc in sites:
+            chunk_sc = _copy(sc, start=pd.Timestamp(job.first_day).date(),
+                             end=pd.Timestamp(job.last_day).date())
+            trips, grid = _simulate(chunk_sc, met, bathy, eng, chunk_sc.departures(),
+                                    scenario_text=scenario_text, window_grid=window_grid)
+            if not keep_steps:
+                trips = trips.drop_dims("step")
+            per_site.append((sname, trips))
+            grid_site.append((sname, grid))
+        by_vessel.append((vname, _stack(per_site, "site")))
+        if window_grid:
+            grids_v.append((vname, _stack(grid_site, "site")))
+    trips = _stack(by_vessel, "vessel")
+    trips = trips.assign_coords(trip=trips["trip"].values + job.trip_offset)
+    grid = _stack(grids_v, "vessel") if window_grid else None
+    return trips, grid
+
+
+def _store(parts: Path, index: int, result):
+    """Write one chunk's (trips, grid) as its part file (atomically)."""
+    trips, grid = result
+    groups = {"/": trips}
+    if grid is not None:
+        groups["windows"] = grid
+    # a local file lock: under a distributed client xarray would take a cluster-wide lock per
+    # variable (a round trip to the scheduler each, 0.4 s a part)
+    with dask.config.set(scheduler="threads"):
+        write_groups(parts / f"chunk-{index:05d}.nc", groups)
+
+
+def _task(job, units, met, bathy, engines, options):
+    """Entry point of a distributed task (top level, so that it pickles by reference)."""
+    return job.index, _run_chunk(job, units, met, bathy, engines, **options)
+
+
+def _task_files(job, units, met, bathy, engines, options, period, parts):
+    """A task on a worker that sees the client's files: it reads its own slab of the (lazy)
+    metocean dataset and writes its own part; only the chunk index goes back."""
+    slab = _slab(met, *period)
+    _store(parts, job.index, _run_chunk(job, units, slab, bathy, engines, **options))
+    return job.index, None
+
+
+# --------------------------------------------------------------------------------------------
+# the chunked runner
+# --------------------------------------------------------------------------------------------
+
+
+def _parts_dir(out: Path) -> Path:
+    return out.parent / f".{out.name}.parts"
+
+
+def _fingerprint(scenario: Scenario, *, chunk_days, window_grid, keep_steps) -> dict:
+    files = [scenario.path(p) for p in scenario.metocean]
+    files += [scenario.path(scenario.bathymetry)]
+    files += [scenario.path(p) for p in (getattr(scenario, "vessels", None)
+                                         or [scenario.vessel])]
+    layout = getattr(scenario, "farm_layout", None)
+    if layout:
+        files.append(scenario.path(layout))
+    keys = [list(k) for k in _keys(files)]
+    text = scenario.to_toml()
+    digest = hashlib.sha256(json.dumps([text, keys]).encode()).hexdigest()[:24]
+    return {"format": PARTS_FORMAT, "owm_panel_version": __version__, "scenario": digest,
+            "chunk_days": int(chunk_days), "window_grid": bool(window_grid),
+            "keep_steps": bool(keep_steps)}
+
+
+def _prepare_parts(parts: Path, fingerprint: dict, *, resume: bool, out: Path) -> set[int]:
+    """Create (or, resuming, check) the folder of parts; the indices of completed parts."""
+    manifest = parts / "manifest.json"
+    if parts.exists():
+        if not resume:
+            raise InputError(
+                f"output '{out}': an interrupted run left its completed chunks in '{parts}'; "
+                "expected --resume to continue it (or delete that folder to start again)")
+        try:
+            found = json.loads(manifest.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            found = None
+        if found != fingerprint:
+            diff = ("no readable manifest" if found is None else ", ".join(
+                f"{k} {found.get(k)!r} → {v!r}" for k, v in fingerprint.items()
+                if found.get(k) != v))
+            raise InputError(
+                f"output '{out}': the chunks in '{parts}' were made by another run ({diff}); "
+                "expected the same scenario, input files and chunk size to resume (or delete "
+                "that folder to start again)")
+        return {int(p.stem.split("-")[1]) for p in parts.glob("chunk-*.nc")}
+    parts.mkdir(parents=True)
+    _atomic_text(manifest, json.dumps(fingerprint, indent=1))
+    return set()
+
+
+def _atomic_text(path: Path, text: str):
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _chunks(scenario: Scenario, chunk_days: int) -> list[_Job]:
+    days = pd.date_range(scenario.start, scenario.end, freq="1D").values
+    per_day = len(scenario.departure_hours)
+    jobs = []
+    for i, k in enumerate(range(0, days.size, chunk_days)):
+        sel = days[k:k + chunk_days]
+        jobs.append(_Job(i, sel[0], sel[-1], k * per_day))
+    return jobs
+
+
+def _period(scenario: Scenario, job: _Job):
+    """The times a chunk's trips and window grid may need (its days plus two)."""
+    return job.first_day, job.last_day + np.timedelta64(2, "D")
+
+
+def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=None,
+                progress: Callable[[int, int], None] | None = None, window_grid=True,
+                keep_steps=True, shared_files=None) -> Path:
+    """Simulate a scenario chunk by chunk and write its results file, atomically.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The plan; its metocean files are opened lazily.
+    out : str or path-like
+        Results file (NetCDF, the layout of :meth:`Results.save`; ``site``/``vessel`` dims for
+        farms and fleets). Parts are kept in ``.<name>.parts/`` beside it until it is complete.
+    chunk_days : int
+        Days of departures per chunk (memory ∝ chunk size, not the hindcast length).
+    resume : bool
+        Reuse the completed chunks of an interrupted run of the same scenario, input files and
+        chunk size. Without it, a folder of parts left by an interrupted run is an error.
+    client : distributed.Client, optional
+        Run the chunks on this Dask cluster (results identical to the serial run).
+    progress : callable, optional
+        ``progress(done, total)`` in chunks.
+    window_grid : bool
+        Also compute the Figure-10 grid (group ``windows``).
+    keep_steps : bool
+        Keep the per-step trip variables (dims ``trip × step``); ``False`` keeps the per-trip
+        evaluation only (a 30-year hindcast has ~10⁸ steps: GBs of per-step data).
+    shared_files : bool, optional
+        With a client: the workers see this machine's files (the metocean files and the
+        folder of ``out``), so they read their own slabs and write their own parts. Default:
+        ``True`` when every worker runs on this machine, else this process reads and writes.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+    """
+    out = Path(out)
+    if not (isinstance(chunk_days, int | np.integer) and chunk_days >= 1):
+        raise InputError(f"chunk_days = {chunk_days!r}; expected a whole number of days ≥ 1")
+    scenario.validate(source=scenario.title)
+    if scenario.ensemble_members:
+        raise InputError(f"scenario '{scenario.title}': engine ensemble_members = "
+                         f"{scenario.ensemble_members}; expected 0 for a chunked run (run "
+                         "ensembles of a forecast with Scenario.run)")
+    units = [(vname, site_scenarios(vsc)) for vname, vsc in vessel_scenarios(scenario)]
+    for _, sites in units:
+        for sname, sc in sites:
+            if sname:
+                sc.validate(source=f"{scenario.title}, site {sname}")
+
+    # dask blocks of at least a month: small chunks of days must not mean tiny blocks
+    with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
+        met, bathy = open_inputs(scenario, chunk_hours=24 * max(int(chunk_days) + 2, 31))
+    # land or no depth on any track: refused up front, as Scenario.run does
+    for _, sites in units[:1]:
+        for sname, sc in sites:
+            out_r, back_r = sc.routes()
+            where = f"scenario '{scenario.title}'" + (f", site {sname}" if sname else "")
+            for key, route in (("route.out", out_r), ("route.back", back_r)):
+                if key == "route.back" and not sc.route_back:
+                    continue  # the same track as the way out
+                metocean.check_route_over_water(bathy, route, label=f"{where}: '{key}'")
+    deps = scenario.departures()
+    metocean.check_period(met, np.datetime64(deps[0]), np.datetime64(deps[-1])
+                          + np.timedelta64(int(scenario.max_time_at_sea_hours * 3600), "s"))
+    engines = {}
+    for vname, sites in units:
+        sc = sites[0][1]
+        rao = vessel.read_rao(sc.path(sc.vessel))
+        engines[vname] = sc.make_engine(rao)
+    # only now, every input checked: the folder of parts (a user error above leaves none)
+    fingerprint = _fingerprint(scenario, chunk_days=int(chunk_days), window_grid=window_grid,
+                               keep_steps=keep_steps)
+    parts = _parts_dir(out)
+    done = _prepare_parts(parts, fingerprint, resume=resume, out=out)
+    jobs = _chunks(scenario, int(chunk_days))
+    todo = [j for j in jobs if j.index not in done]
+    options = {"scenario_text": scenario.to_toml(), "window_grid": bool(window_grid),
+               "keep_steps": bool(keep_steps)}
+    count = len(jobs) - len(todo)
+    if progress is not None:
+        progress(count, len(jobs))
+
+    if client is None:
+        for job in todo:
+            slab = _slab(met, *_period(scenario, job))
+            _store(parts, job.index, _run_chunk(job, units, slab, bathy, engines, **options))
+            count += 1
+            if progress is not None:
+                progress(count, len(jobs))
+    else:
+        if shared_files is None:
+            shared_files = _is_local(client)
+        count = _run_distributed(client, todo, units, met, bathy, engines, options, parts,
+                                 scenario=scenario, progress=progress, count=count,
+                                 total=len(jobs), shared_files=bool(shared_files))
+    with dask.config.set(scheduler="threads"):
+        _assemble(out, [parts / f"chunk-{j.index:05d}.nc" for j in jobs],
+                  window_grid=window_grid)
+    shutil.rmtree(parts, ignore_errors=True)
+    return out
+
+
+def local_cluster(n_workers=2):
+    """A ``distributed.LocalCluster`` of single-threaded worker processes for these runs.
+
+    Parameters
+    ----------
+    n_workers : int
+        Worker processes (one per core).
+
+    Notes
+    -----
+    The nannies' default ``MALLOC_TRIM_THRESHOLD_=65536`` is left out: setting it turns off
+    glibc's dynamic mmap threshold, so every large numpy temporary is mapped and unmapped afresh
+    (page faults on each); the chunks then ran ~1.5× slower than in a plain process.
+    """
+    from distributed import LocalCluster
+
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
+                            dashboard_address=None)
+
+
+def _is_local(client) -> bool:
+    """Whether every worker runs on this machine (then it sees the same files)."""
+    import socket
+
+    local = {"127.0.0.1", "localhost", "::1", socket.gethostname()}
+    try:
+        local.add(socket.gethostbyname(socket.gethostname()))
+    except OSError:
+        pass
+    workers = client.scheduler_info().get("workers", {})
+    hosts = {w.get("host") or addr.split("://")[-1].rsplit(":", 1)[0]
+             for addr, w in workers.items()}
+    return bool(hosts) and hosts <= local
+
+
+def _run_distributed(client, todo, units, met, bathy, engines, options, parts, *, scenario,
+                     progress, count, total, shared_files):
+    """Submit the chunks, a bounded number in flight; store each result as it arrives.
+
+    With ``shared_files`` the workers read their slabs from the lazily opened metocean dataset
+    and write their parts themselves (this process only schedules); otherwise this process
+    reads each slab, sends it with the task and writes the part that comes back.
+    """
+    from distributed import as_completed
+
+    # engine tables and bathymetry (and the lazy metocean dataset) go to every worker once
+    common = {"engines": engines, "bathy": bathy} | ({"met": met} if shared_files else {})
+    shared = client.scatter(common, broadcast=True, hash=False)
+    workers = max(len(client.scheduler_info().get("workers", {})), 1)
+    window = 2 * workers
+    pending = list(todo)
+    futures = as_completed()
+    live = []
+
+    def submit():
+        job = pending.pop(0)
+        key = f"owm-chunk-{job.index}-{os.getpid()}-{id(todo)}"
+        if shared_files:
+            slab = None
+            f = client.submit(_task_files, job, units, shared["met"], shared["bathy"],
+                              shared["engines"], options, _period(scenario, job), parts,
+                              key=key, pure=False)
+        else:
+            slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
+            f = client.submit(_task, job, units, slab, shared["bathy"], shared["engines"],
+                              options, key=key, pure=False)
+        live.append((f, slab))
+        futures.add(f)
+
+    try:
+        while pending and len(live) < window:
+            submit()
+        for f in futures:
+            index, result = f.result()
+            slab = next(s for g, s in live if g is f)
+            live.remove((f, slab))
+            f.release()
+            if slab is not None:
+                slab.release()
+                _store(parts, index, result)
+            count += 1
+            if progress is not None:
+                progress(count, total)
+            if pending:
+                submit()
+    finally:
+        if live:
+            client.cancel([x for pair in live for x in pair if x is not None])
+        client.cancel(list(shared.values()))
+    return count
+
+
+_NAT_FILL = np.iinfo(np.int64).min
+
+
+def _encoding(ds: xr.Dataset) -> dict:
+    """One encoding for every part: times as int64 ns (exact, NaT → fill), strings as
+    variable-length (no width taken from the first part), the rest as stored."""
+    enc = {}
+    for k, v in ds.variables.items():
+        if np.issubdtype(v.dtype, np.datetime64):
+            enc[k] = {"units": "nanoseconds since 1970-01-01", "dtype": "int64",
+                      "_FillValue": _NAT_FILL}
+        elif v.dtype.kind in "USO":
+            enc[k] = {"dtype": str}
+        elif v.dtype.kind == "f":
+            enc[k] = {"_FillValue": np.nan}
+    return enc
+
+
+def _raw(values: np.ndarray) -> np.ndarray:
+    """Values as the encoding above stores them."""
+    if np.issubdtype(values.dtype, np.datetime64):
+        return values.astype("datetime64[ns]").astype(np.int64)  # NaT is int64 min = fill
+    if values.dtype.kind in "USO":
+        return values.astype(object)
+    return values
+
+
+def _assemble(out: Path, files: list[Path], *, window_grid: bool):
+    """Join the parts along ``trip`` (the grids along ``date``) into ``out``, one part at a
+    time: the first part is written by xarray with the joined dim unlimited, each further part
+    is appended into the variables' slices with netCDF4 (peak memory: one part)."""
+    import netCDF4
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    os.close(fd)
+    groups = [("/", "trip")] + ([("windows", "date")] if window_grid else [])
+    try:
+        for i, (group, dim) in enumerate(groups):
+            name = None if group == "/" else group
+            with xr.open_dataset(files[0], group=name, decode_timedelta=False) as first:
+                first.load()
+                first.to_netcdf(tmp, mode="w" if i == 0 else "a", group=name,
+                                encoding=_encoding(first), unlimited_dims=(dim,))
+                offset = first.sizes[dim]
+            with netCDF4.Dataset(tmp, "a") as nc:
+                target = nc if name is None else nc.groups[name]
+                target.set_auto_maskandscale(False)  # values arrive encoded already
+                for f in files[1:]:
+                    with xr.open_dataset(f, group=name, decode_timedelta=False) as part:
+                        part.load()
+                        n = part.sizes[dim]
+                        for k, v in part.variables.items():
+                            if dim not in v.dims:
+                                continue
+                            index = tuple(slice(offset, offset + n) if d == dim else slice(None)
+                                          for d in v.dims)
+                            target.variables[k][index] = _raw(v.values)
+                        offset += n
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# --------------------------------------------------------------------------------------------
+# the synthetic long hindcast (benchmarks)
+# --------------------------------------------------------------------------------------------
+
+
+def write_long_hindcast(out_dir, *, start="1990-10-01T00:00", end="2020-04-01T00:00", rng,
+                        spacing=(0.2, 0.1), files_per_year=4, progress=None) -> list[Path]:
+    """Write a long synthetic hourly hindcast of the Horns Rev 3 sample domain, several files a
+    year (issue 8's benchmark data; not committed: ``sample_data/long_hindcast/``).
+
+    The offshore drivers are drawn once for the whole period
+    (:func:`owm_panel.samples.hindcast_weather`), so the series is continuous across files;
+    the fields are pointwise in time (:func:`owm_panel.samples.metocean_fields`), so each file
+    is computed from its slice of the drivers and memory stays that of one file.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        Folder (created if missing); files ``hindcast_YYYY_qN.nc``.
+    start, end : str
+        Period (whole hours, both included).
+    rng : numpy.random.Generator
+        Source of randomness of the weather.
+    spacing : (float, float)
+        Grid spacing (longitude, latitude). [°]
+    files_per_year : {1, 2, 4, 12}
+        Files per calendar year.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    from . import samples
+
+    if files_per_year not in (1, 2, 4, 12):
+        raise InputError(f"files_per_year = {files_per_year!r}; expected 1, 2, 4 or 12")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    lon, lat = samples.metocean_grid(tuple(spacing))
+    tables = samples.exposure_tables(samples.synthetic_bathymetry(), lon, lat)
+    time = samples._hourly(start, end)
+    weather = samples.hindcast_weather(time, rng=rng)
+    t = pd.DatetimeIndex(time)
+    months = 12 // files_per_year
+    part = (t.year.to_numpy() * 12 + (t.month.to_numpy() - 1) // months).astype(np.int64)
+    paths = []
+    bounds = np.flatnonzero(np.diff(part)) + 1
+    edges = np.concatenate([[0], bounds, [t.size]])
+    for n, (a, b) in enumerate(itertools.pairwise(edges)):
+        ds = samples.metocean_fields(weather.isel(time=slice(a, b)), tables)
+        ds.attrs["title"] = "Synthetic long hindcast, Esbjerg - Horns Rev 3 (owm_panel, issue 8)"
+        year, q = t[a].year, (t[a].month - 1) // months + 1
+        path = out / f"hindcast_{year}_{'q' if files_per_year == 4 else 'p'}{q:02d}.nc"
+        # seed −1: the weather came from the caller's generator, not a seed of ours
+        paths.append(samples.write_metocean(ds, path, seed=-1))
+        if progress is not None:
+            progress(n + 1, edges.size - 1)
+    return paths

@@ -1,0 +1,308 @@
+"""Long runs (issue 8, issue 9 §3): chunked, distributed, resumable; farms and fleets."""
+
+import datetime as dt
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+from rao_fixtures import analytic_rao
+
+from owm_panel import runs, vessel
+from owm_panel.errors import CoverageError, DataFileError, InputError
+from owm_panel.nomenclature import set_attributes
+from owm_panel.scenario import Scenario, load_results
+
+PROJECT = Path(__file__).resolve().parents[1]
+SAMPLES = PROJECT / "sample_data"
+LAYOUT = Path(__file__).resolve().parents[2] / "shared" / "data" / "geo" / (
+    "wombat_dudgeon_array_layout.csv")
+
+
+@pytest.fixture(scope="session")
+def plan(tmp_path_factory):
+    """The shipped Horns Rev 3 hindcast scenario on 20 days of its metocean (a smaller file to
+    open), every path absolute so that the command line reads the same scenario text."""
+    folder = tmp_path_factory.mktemp("plan")
+    with xr.open_dataset(SAMPLES / "horns_rev3_hindcast.nc") as met:
+        met.sel(time=slice("2018-10-31", "2018-11-20")).to_netcdf(folder / "met.nc")
+    text = (SAMPLES / "horns_rev3_hindcast.toml").read_text()
+    text = text.replace('"horns_rev3_hindcast.nc"', f'"{(folder / "met.nc").as_posix()}"')
+    for name in ("horns_rev3_bathymetry.nc", "demo_ctv.nc"):
+        text = text.replace(f'"{name}"', f'"{(SAMPLES / name).as_posix()}"')
+    path = folder / "plan.toml"
+    path.write_text(text)
+    return path
+
+
+def cut(path, start, end):
+    sc = Scenario.from_toml(path)
+    sc.start, sc.end = dt.date.fromisoformat(start), dt.date.fromisoformat(end)
+    return sc
+
+
+def assert_same_file(a, b):
+    ta, ga = load_results(a)
+    tb, gb = load_results(b)
+    xr.testing.assert_identical(ta, tb)
+    if ga is None or gb is None:
+        assert ga is None and gb is None
+    else:
+        xr.testing.assert_identical(ga, gb)
+
+
+@pytest.fixture(scope="module")
+def serial(plan, tmp_path_factory):
+    """Scenario.run over 6 days (the reference every other way of running must reproduce)."""
+    sc = cut(plan, "2018-11-01", "2018-11-06")
+    path = tmp_path_factory.mktemp("serial") / "serial.nc"
+    sc.run().save(path)
+    return sc, path
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client
+
+    with runs.local_cluster(2) as cluster, Client(cluster) as c:
+        yield c
+
+
+def test_chunked_and_cluster_identical_to_serial(serial, client, tmp_path):
+    sc, reference = serial
+    chunked = runs.run_chunked(sc, out=tmp_path / "chunked.nc", chunk_days=2)
+    assert_same_file(reference, chunked)
+    # on the cluster, with a last chunk shorter than the others (4 + 2 days): the workers read
+    # their slabs and write their parts (same machine) ...
+    on_cluster = runs.run_chunked(sc, out=tmp_path / "dask.nc", chunk_days=4, client=client)
+    assert_same_file(reference, on_cluster)
+    # ... or, as for a remote cluster, this process reads the slabs and writes the parts
+    remote = runs.run_chunked(sc, out=tmp_path / "remote.nc", chunk_days=2, client=client,
+                              shared_files=False)
+    assert_same_file(reference, remote)
+    # nothing left behind: no parts folder, no temporary file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["chunked.nc", "dask.nc", "remote.nc"]
+    # the workers received the engine built here: none prepared RAO tables of its own
+    def tables_built_here():
+        from owm_panel import scenario
+
+        return len(scenario._TABLES)
+
+    assert set(client.run(tables_built_here).values()) == {0}
+
+
+def test_memory_flat_as_chunks_grow(plan, tmp_path):
+    """Peak memory with 6 one-day chunks ≈ with 2: the run holds one chunk, not the results."""
+    peaks = {}
+    # warm-up: imports and the per-process RAO tables are not what is measured
+    runs.run_chunked(cut(plan, "2018-11-01", "2018-11-01"), out=tmp_path / "warm.nc",
+                     chunk_days=1, window_grid=False)
+    for days, end in ((2, "2018-11-02"), (6, "2018-11-06")):
+        sc = cut(plan, "2018-11-01", end)
+        tracemalloc.start()
+        out = runs.run_chunked(sc, out=tmp_path / f"{days}.nc", chunk_days=1,
+                               window_grid=False)
+        peaks[days] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        with xr.open_dataset(out) as ds:
+            held = ds.nbytes  # what keeping every trip in memory would cost
+    growth = peaks[6] - peaks[2]
+    # 4 more chunks of results (~5 MB if held) add less than a quarter of that to the peak
+    assert held > 4.5e6
+    assert growth < 0.25 * held, (peaks, held)
+
+
+def test_interrupt_then_resume_identical(plan, serial, tmp_path):
+    sc, reference = serial
+    out = tmp_path / "run.nc"
+    parts = tmp_path / ".run.nc.parts"
+
+    def stop_after_two(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        runs.run_chunked(sc, out=out, chunk_days=1, progress=stop_after_two)
+    assert not out.exists()
+    assert sorted(p.name for p in parts.glob("chunk-*.nc")) == ["chunk-00000.nc",
+                                                                "chunk-00001.nc"]
+    assert not list(tmp_path.glob("*.tmp")) and not list(parts.glob("*.tmp"))
+    # leftover parts without --resume: refused, nothing lost
+    with pytest.raises(InputError, match=r"interrupted run left its completed chunks .*--resume"):
+        runs.run_chunked(sc, out=out, chunk_days=1)
+    # another scenario or chunk size cannot reuse them
+    other = cut(plan, "2018-11-01", "2018-11-06")
+    other.msi_sail_out_limit = 30.0
+    with pytest.raises(InputError, match="were made by another run"):
+        runs.run_chunked(other, out=out, chunk_days=1, resume=True)
+    with pytest.raises(InputError, match=r"chunk_days 1 → 2"):
+        runs.run_chunked(sc, out=out, chunk_days=2, resume=True)
+    seen = []
+    runs.run_chunked(sc, out=out, chunk_days=1, resume=True,
+                     progress=lambda d, t: seen.append((d, t)))
+    assert seen[0] == (2, 6) and seen[-1] == (6, 6)  # only the 4 missing chunks were run
+    assert_same_file(reference, out)
+    assert not parts.exists()
+
+
+def test_killed_process_then_resume_identical(plan, serial, tmp_path):
+    """A run killed mid-way (SIGKILL: no cleanup at all) leaves no result file; --resume on the
+    command line completes it, identical to an uninterrupted run."""
+    text = plan.read_text().replace('start = "2018-10-01"', 'start = "2018-11-01"').replace(
+        'end = "2019-03-31"', 'end = "2018-11-06"')  # the days of `serial`
+    (tmp_path / "plan.toml").write_text(text)
+    out, parts = tmp_path / "run.nc", tmp_path / ".run.nc.parts"
+    cmd = [sys.executable, "-m", "owm_panel.cli", "run", str(tmp_path / "plan.toml"), "--out",
+           str(out), "--chunk-days", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=PROJECT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while len(list(parts.glob("chunk-*.nc"))) < 2 and time.monotonic() < deadline:
+        assert proc.poll() is None, "the run ended before it could be killed"
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not out.exists()
+    done = sorted(parts.glob("chunk-*.nc"))
+    assert 2 <= len(done) < 6
+    reference = serial[1]
+    resumed = subprocess.run([*cmd, "--resume"], cwd=PROJECT, capture_output=True, text=True,
+                             timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"results written to {out}" in resumed.stdout
+    assert_same_file(reference, out)
+    assert not parts.exists()
+
+
+# --------------------------------------------------------------------------------------------
+# farms and fleets
+
+
+def test_read_layout_dudgeon():
+    sites = runs.read_layout(LAYOUT)
+    # 68 rows: the offshore substation DOW_OSS and 67 turbines (type column of the file)
+    assert len(sites) == 67 and "DOW_OSS" not in {s.name for s in sites}
+    first = sites[0]
+    assert (first.name, first.lon, first.lat) == ("DAE_A1", 1.358783, 53.24395)
+    picked = runs.read_layout(LAYOUT, sites=["DCA_B5", "DAE_A1"])
+    assert [(s.name, s.lon, s.lat) for s in picked] == [("DCA_B5", 1.320917, 53.2762),
+                                                       ("DAE_A1", 1.358783, 53.24395)]
+
+
+def test_read_layout_errors(tmp_path):
+    bad = tmp_path / "layout.csv"
+    bad.write_text("id,lon,northing\nT1,1.3,6000000\n")
+    with pytest.raises(DataFileError, match=r"layout.csv': no latitude column \(found id, lon, "
+                                            r"northing\); expected one of latitude, lat, y"):
+        runs.read_layout(bad)
+    bad.write_text("id,lon,lat\nT1,1.3,53.2\nT2,1.3,153.2\n")
+    with pytest.raises(DataFileError,
+                       match=r"column 'lat' row 3 = 153.2; expected degrees in \[-90, 90\]"):
+        runs.read_layout(bad)
+
+
+def dudgeon_metocean():
+    """Gridded, smoothly varying sea states over Dudgeon for two days (hourly)."""
+    time = pd.date_range("2019-01-10", "2019-01-12", freq="1h")
+    lon = np.round(np.arange(0.8, 1.81, 0.1), 3)
+    lat = np.round(np.arange(52.9, 53.51, 0.1), 3)
+    t = np.arange(time.size)[:, None, None] / 24.0
+    x = (lon[None, None, :] - 0.8) + 0 * lat[None, :, None]
+    shape = (time.size, lat.size, lon.size)
+
+    def field(v):
+        return (("time", "latitude", "longitude"), np.broadcast_to(v, shape).astype(float))
+
+    ds = xr.Dataset(
+        {"hs_sea": field(0.6 + 0.5 * x + 0.3 * np.sin(2 * np.pi * t)), "tp_sea": field(4.5 + x),
+         "dir_sea": field(250.0 + 20 * t), "hs_swell": field(0.3), "tp_swell": field(9.0),
+         "dir_swell": field(330.0), "wind_speed": field(9.0), "wind_dir": field(250.0),
+         "water_level": field(0.0), "current_speed": field(0.3 * np.cos(np.pi * t)),
+         "current_dir": field(45.0)},
+        coords={"time": time, "latitude": lat, "longitude": lon},
+        attrs={"owm_panel_schema": "metocean/1"},
+    )
+    return set_attributes(ds)
+
+
+def test_farm_and_fleet_dims(tmp_path):
+    dudgeon_metocean().to_netcdf(tmp_path / "met.nc")
+    lon, lat = np.arange(0.8, 1.801, 0.01), np.arange(52.9, 53.501, 0.01)
+    bathy = xr.Dataset({"elevation": (("latitude", "longitude"),
+                                      np.full((lat.size, lon.size), -20.0))},
+                       coords={"latitude": lat, "longitude": lon},
+                       attrs={"owm_panel_schema": "bathymetry/1"})
+    set_attributes(bathy).to_netcdf(tmp_path / "bathy.nc")
+    rao = analytic_rao()
+    vessel.write_rao(vessel.make_rao_dataset(
+        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
+        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
+        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
+        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
+        provenance="analytic test body"), tmp_path / "analytic.nc")
+    common = [[1.00, 53.00, 20.0], [1.30, 53.20, 0.0]]  # port → farm entry
+    text = f"""
+name = "Dudgeon farm"
+[data]
+metocean = ["met.nc"]
+bathymetry = "bathy.nc"
+vessels = ["{(SAMPLES / 'demo_ctv.nc').as_posix()}", "analytic.nc"]
+[route]
+out = {common}
+back_speed_kn = 18.0
+[farm]
+layout = "{LAYOUT.as_posix()}"
+sites = ["DAE_A1", "DCA_B5", "DAA_A5"]
+speed_kn = 10.0
+[schedule]
+start = "2019-01-10"
+end = "2019-01-10"
+departure_hours = [7, 9, 11]
+operation_hours = 3.0
+max_time_at_sea_hours = 9.0
+[engine]
+name = "cached"
+"""
+    (tmp_path / "farm.toml").write_text(text)
+    sc = Scenario.from_toml(tmp_path / "farm.toml")
+    out = runs.run_chunked(sc, out=tmp_path / "farm.nc", chunk_days=1)
+    trips, grid = load_results(out)
+    assert dict(trips.sizes) | {"step": 0} == {"vessel": 2, "site": 3, "trip": 3, "step": 0}
+    assert list(trips["vessel"].values) == ["demo_ctv", "analytic"]
+    assert list(trips["site"].values) == ["DAE_A1", "DCA_B5", "DAA_A5"]
+    assert grid.sizes["site"] == 3 and grid.sizes["vessel"] == 2
+    # during the operation the vessel is at the turbine of the layout file
+    one = trips.sel(vessel="analytic", site="DCA_B5", trip=0)
+    at_site = one["phase"].values == 1
+    assert np.allclose(one["lon"].values[at_site], 1.320917)
+    assert np.allclose(one["lat"].values[at_site], 53.2762)
+    # each (vessel, site) is the single-site run of the common track plus the in-farm leg
+    alone = Scenario.from_toml(tmp_path / "farm.toml")
+    alone.farm_layout, alone.farm_sites, alone.vessels = None, None, None
+    alone.vessel = "analytic.nc"
+    alone.route_out = [[1.00, 53.00, 20.0], [1.30, 53.20, 10.0], [1.320917, 53.2762, 0.0]]
+    alone.route_back = [[1.320917, 53.2762, 10.0], [1.30, 53.20, 18.0], [1.00, 53.00, 0.0]]
+    ref = alone.run(window_grid=False).trips
+    n = ref.sizes["step"]
+    got = trips.sel(vessel="analytic", site="DCA_B5").isel(step=slice(0, n))
+    for v in ("msi", "bow_heave", "lon", "time", "feasible", "msi_max_sail_out"):
+        np.testing.assert_array_equal(got[v].values, ref[v].values)
+    # the shorter trips of other sites are padded: not at sea, no data
+    pad = trips["phase"].sel(vessel="analytic").values == -1
+    assert np.isnan(trips["msi"].sel(vessel="analytic").values[pad]).all()
+
+
+def test_bad_input_leaves_nothing(plan, tmp_path):
+    """A user error found before the first chunk leaves no parts folder and no file."""
+    with pytest.raises(CoverageError, match=r"scenario period 2018-11-01.*is not covered"):
+        runs.run_chunked(cut(plan, "2018-11-01", "2018-11-30"), out=tmp_path / "x.nc")
+    with pytest.raises(InputError, match=r"chunk_days = 0; expected a whole number of days ≥ 1"):
+        runs.run_chunked(cut(plan, "2018-11-01", "2018-11-02"), out=tmp_path / "x.nc",
+                         chunk_days=0)
+    assert list(tmp_path.iterdir()) == []
