@@ -1,0 +1,174 @@
+"""Entry point of the planning app: ``create_app`` (one page per session) and ``serve``.
+
+Start it with ``owm-panel serve [SCENARIO] [--port N] [--no-show] [--data-dir DIR]`` or with
+``panel serve owm_panel/app/main.py --args [SCENARIO] [--data-dir DIR]``. With no scenario it
+opens the Horns Rev 3 forecast sample. The page needs nothing from the internet: Panel and Bokeh
+serve their JavaScript from the app's own static route, the template (Bootstrap) loads no web
+fonts, and the map is drawn from the shipped bathymetry and coastline (no tiles).
+
+This is the only module that calls ``pn.extension()``; it marks the page ``.servable()`` only
+when Panel serves the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import socket
+import sys
+import threading
+
+import panel as pn
+
+from owm_panel.app.state import MAX_UPLOAD_BYTES, PlanState
+from owm_panel.app.views import (
+    ComparisonView,
+    Controls,
+    ExportView,
+    MapView,
+    TripView,
+    WhyView,
+    WindowsView,
+)
+from owm_panel.errors import ScenarioError
+
+__all__ = ["create_app", "serve"]
+
+#: Environment variables read when the app is started by ``panel serve`` without ``--args``.
+ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
+#: Largest websocket message the server accepts: a scenario upload with room to spare. [bytes]
+WEBSOCKET_MAX_MESSAGE_BYTES = 16 * MAX_UPLOAD_BYTES
+
+
+def _local_stylesheets():
+    """Make Panel resolve its stylesheets to the app's own static route from the start.
+
+    Panel 1.9 builds a session's components with CDN stylesheet URLs and patches them to the
+    local route only when the page is rendered; the stylesheet objects of a design are cached
+    across sessions, so a session built while another is being rendered can send CDN URLs to
+    the browser (seen with five concurrent sessions). Giving the document its local
+    ``dist_url`` before anything is built makes every patch local.
+    """
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return
+    from panel.io.resources import LOCAL_DIST
+
+    rel = pn.state.rel_path
+    doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
+def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTemplate:
+    """The planning page of one session.
+
+    Parameters
+    ----------
+    scenario_path : path, optional
+        Scenario TOML file under the data folder or the shipped samples (default: the Horns
+        Rev 3 forecast sample).
+    data_dir : path, optional
+        The folder the session may read besides the shipped samples (default: the samples).
+
+    Returns
+    -------
+    panel.template.BootstrapTemplate
+        The page; ``.app_state`` is its :class:`~owm_panel.app.state.PlanState`.
+    """
+    _local_stylesheets()
+    pn.extension("tabulator", notifications=False)
+    state = PlanState(data_dir=data_dir, scenario_path=scenario_path)
+    # One render per change: hold the document's events and model graph during updates.
+    state.batch = lambda: pn.io.hold(freeze=True)
+    # A plan another session already ran is drawn with its results from the start.
+    state.run_cached()
+    controls = Controls(state)
+    page = pn.template.BootstrapTemplate(
+        title="owm_panel: crew transfer weather windows from vessel motions",
+        sidebar=[controls, ExportView(state)], sidebar_width=400,
+        header_background="#0b3d5c")
+    plan = pn.Column(
+        pn.Row(pn.Column(MapView(state), WhyView(state), width=700),
+               WindowsView(state), sizing_mode="stretch_width"),
+        TripView(state), sizing_mode="stretch_width")
+    # dynamic: only the visible tab is in the page, so every update touches fewer models
+    page.main.append(pn.Tabs(("Plan", plan), ("Comparison with Hs thresholds",
+                                               ComparisonView(state)),
+                             dynamic=True, sizing_mode="stretch_width",
+                             css_classes=["owm-tabs"]))
+
+    def first_run():
+        # Start the first simulation once the page is shown, never in the page's construction.
+        pn.state.execute(state.run)
+
+    def auto_run(*events):
+        if state.auto_run:
+            pn.state.execute(state.run)
+
+    served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+    if served:  # outside a server (a notebook, a test) runs are started explicitly
+        state.param.watch(auto_run, ["generation"])
+        if state.stale:
+            pn.state.onload(first_run)
+    page.app_state = state
+    return page
+
+
+def _free_port(address: str) -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((address, 0))
+        return s.getsockname()[1]
+
+
+def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data_dir=None):
+    """Serve the app until interrupted (``owm-panel serve``).
+
+    Parameters
+    ----------
+    scenario_path : path, optional
+        Scenario to open in every new session (default: the forecast sample).
+    port : int
+        TCP port; 0 picks a free one. The address is printed once listening.
+    address : str
+        Interface to listen on; the loopback by default. Serving to a team on another
+        interface exposes only the data folder and the shipped samples (see
+        :class:`~owm_panel.app.state.DataFolder`).
+    show : bool
+        Open a browser tab.
+    data_dir : path, optional
+        The folder sessions may read besides the shipped samples.
+    """
+    # Fail early, in the terminal, on a scenario or folder that cannot be opened.
+    first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
+    if first.error:
+        raise ScenarioError(first.error)
+    # Simulate the opening plan once in the background: sessions then open with its results.
+    threading.Thread(target=lambda: asyncio.run(first.run()), name="owm-panel-warm-up",
+                     daemon=True).start()
+    port = _free_port(address) if not port else int(port)
+    origins = [f"{address}:{port}"] + ([f"localhost:{port}", f"127.0.0.1:{port}"]
+                                       if address in ("127.0.0.1", "localhost") else [])
+    server = pn.serve(
+        lambda: create_app(scenario_path, data_dir=data_dir), port=port, address=address,
+        websocket_origin=origins, show=show, start=False, verbose=False,
+        title="owm_panel", websocket_max_message_size=WEBSOCKET_MAX_MESSAGE_BYTES)
+    print(f"owm_panel app at http://{address}:{server.port}/", flush=True)
+    server.start()
+    try:
+        server.io_loop.start()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def _arguments(argv):
+    p = argparse.ArgumentParser(prog="owm_panel.app.main", add_help=False)
+    p.add_argument("scenario", nargs="?", default=os.environ.get(ENV_SCENARIO) or None)
+    p.add_argument("--data-dir", default=os.environ.get(ENV_DATA_DIR) or None)
+    args, _ = p.parse_known_args(argv)
+    return args
+
+
+if pn.state.served:
+    _args = _arguments(sys.argv[1:])
+    create_app(_args.scenario, data_dir=_args.data_dir).servable()

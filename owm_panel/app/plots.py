@@ -1,0 +1,501 @@
+"""Pure builders: datasets in, HoloViews elements out (no state, no Panel, no I/O).
+
+Each builder returns the same element type whatever its input (an empty element when there is
+nothing to show), so that ``hv.DynamicMap`` callbacks built on them stay valid. Colours follow
+the seed's figures [1]_: phases cyan (sail-out), yellow (operation), pink (sail-in) as in its
+Figures 8–9; window cells green (within the limit) or red (above it), night shaded grey, as in
+its Figure 10; grey true positives under the coloured disagreements (false positives and false
+negatives) as in its Figure 11.
+
+References
+----------
+.. [1] F. Tomaselli, M. Dixen, R. Bolaños Sanchez and O. Tornfeldt Sørensen, "Decision-making
+   tool for offshore wind operation and maintenance based on vessel motions," Frontiers in
+   Marine Science, vol. 7, 588624, 2021. :doi:`10.3389/fmars.2020.588624`
+"""
+
+from __future__ import annotations
+
+import holoviews as hv
+import holoviews.plotting.bokeh  # registers the backend that .opts() needs
+import numpy as np
+import pandas as pd
+
+from ..nomenclature import label
+
+__all__ = [
+    "GRID_COLOURS",
+    "PHASE_COLOURS",
+    "bathymetry_mesh",
+    "comparison_bars",
+    "grid_cell",
+    "land",
+    "monthly_bars",
+    "phase_spans",
+    "place_markers",
+    "probability_plot",
+    "route_legs",
+    "trip_bodies",
+    "trip_marks",
+    "trip_panel_options",
+    "trip_panels",
+    "trip_track",
+    "vessel_marker",
+    "waypoints",
+    "window_cells",
+    "window_grid_plot",
+    "window_titles",
+]
+
+#: Phase shading of the trip plot (the seed's Figures 8–9): sail-out, operation, sail-in.
+PHASE_COLOURS = {0: "#7fdbff", 1: "#ffe066", 2: "#ff9ecf"}
+#: Window-grid cells: within the limit, above it, no data (darker at night).
+GRID_COLOURS = {"ok": "#2ca25f", "exceeded": "#de2d26", "no data": "#bdbdbd"}
+_PHASE_NAMES = {0: "sail-out", 1: "operation", 2: "sail-in"}
+_LON, _LAT = hv.Dimension("lon", label="Longitude [°E]"), hv.Dimension("lat",
+                                                                       label="Latitude [°N]")
+_TIME = hv.Dimension("time", label="Time [UTC]")
+_MAP_OPTS = {"tools": ["hover"], "show_legend": False}
+_GRID_BLOCKS = {
+    "bow_heave_site": ("Bow heave at the site", "bow_heave_limit", "m", 2),
+    "msi_max_out": ("Max MSI Port → Site", "msi_sail_out_limit", "%", 0),
+    "msi_max_in": ("Max MSI Site → Port", "msi_sail_in_limit", "%", 0),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Map
+# --------------------------------------------------------------------------------------------
+def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
+    """Still-water depth [m] on the bathymetry's rectilinear grid (land transparent).
+
+    Parameters
+    ----------
+    bathymetry : xarray.Dataset or None
+        ``elevation`` [m] (negative below sea level) on ascending ``latitude``, ``longitude``.
+    """
+    if bathymetry is None:
+        lon, lat, depth = np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.full((2, 2), np.nan)
+    else:
+        lon = bathymetry["longitude"].values
+        lat = bathymetry["latitude"].values
+        depth = -bathymetry["elevation"].values.astype(float)
+        depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
+    return hv.QuadMesh((lon, lat, depth), kdims=[_LON, _LAT],
+                       vdims=[hv.Dimension("depth", label="Depth [m]")]).opts(
+        cmap="Blues", clim=(0.0, 30.0), tools=["hover"], line_alpha=0)  # depth in the hover:
+    # an overlay shows one colour bar, kept for the track's MSI
+
+
+def land(polygons) -> hv.Polygons:
+    """Land polygons ``[[outer, *holes], …]`` of (n, 2) arrays (lon, lat) [°E, °N]."""
+    data = [{"lon": rings[0][:, 0], "lat": rings[0][:, 1],
+             "holes": [[np.asarray(h) for h in rings[1:]]]} for rings in polygons]
+    return hv.Polygons(data, kdims=[_LON, _LAT]).opts(
+        color="#e8dcc0", line_color="#9c8b62", line_width=0.7)
+
+
+def _points(points) -> np.ndarray:
+    return np.asarray(points, dtype=float).reshape(-1, 3)
+
+
+def route_legs(points, *, back=None) -> hv.Segments:
+    """The route's legs coloured by their speed over ground [kn].
+
+    Parameters
+    ----------
+    points : sequence of [lon °E, lat °N, speed kn]
+        Waypoints Port → Site; the speed is that of the leg starting at the point.
+    back : sequence of [lon, lat, speed], optional
+        A separate way back (drawn dashed-free alike, coloured by its own speeds).
+    """
+    rows = []
+    for pts, way in ((_points(points), "out"), (_points(back or []), "back")):
+        for i in range(len(pts) - 1):
+            rows.append((pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], pts[i, 2], way,
+                         i))
+    frame = pd.DataFrame(rows, columns=["lon", "lat", "lon1", "lat1", "speed_kn", "way", "leg"])
+    return hv.Segments(frame, kdims=[_LON, _LAT, "lon1", "lat1"],
+                       vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]"), "way",
+                              "leg"]).opts(
+        color="speed_kn", cmap="plasma", clim=(0.0, 30.0), line_width=9, alpha=0.7,
+        **_MAP_OPTS)
+
+
+def waypoints(points) -> hv.Points:
+    """The route's waypoints (drag them to edit the route)."""
+    pts = _points(points)
+    frame = pd.DataFrame({"lon": pts[:, 0], "lat": pts[:, 1], "speed_kn": pts[:, 2]})
+    return hv.Points(frame, kdims=[_LON, _LAT],
+                     vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]")]).opts(
+        size=11, color="white", line_color="black", line_width=1.5, **_MAP_OPTS)
+
+
+def place_markers(points) -> hv.Points:
+    """Port (first waypoint) and turbine (last waypoint) markers."""
+    pts = _points(points)
+    if len(pts) == 0:
+        frame = pd.DataFrame({"lon": [], "lat": [], "place": []})
+    else:
+        frame = pd.DataFrame({"lon": [pts[0, 0], pts[-1, 0]], "lat": [pts[0, 1], pts[-1, 1]],
+                              "place": ["port", "turbine"]})
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place"]).opts(
+        marker="square", size=14, color="place", cmap={"port": "#444444",
+                                                       "turbine": "#ff7f0e"},
+        **_MAP_OPTS)
+
+
+def trip_track(trip) -> hv.Segments:
+    """The selected trip's track, each step coloured by its MSI [%] (transits only)."""
+    if trip is None:
+        frame = pd.DataFrame({c: [] for c in ("lon", "lat", "lon1", "lat1", "msi")})
+    else:
+        keep = trip["phase"].values >= 0
+        lon, lat = trip["lon"].values[keep], trip["lat"].values[keep]
+        msi = trip["msi"].values[keep].astype(float)
+        moving = trip["phase"].values[keep] != 1
+        ok = moving[:-1] & moving[1:]
+        frame = pd.DataFrame({"lon": lon[:-1][ok], "lat": lat[:-1][ok], "lon1": lon[1:][ok],
+                              "lat1": lat[1:][ok], "msi": msi[:-1][ok]})
+    return hv.Segments(frame, kdims=[_LON, _LAT, "lon1", "lat1"],
+                       vdims=[hv.Dimension("msi", label=label("msi"))]).opts(
+        color="msi", cmap="inferno", clim=(0.0, 50.0), colorbar=True, clabel=label("msi"),
+        line_width=2.5, **_MAP_OPTS)
+
+
+def vessel_marker(position, *, failure=None) -> hv.Points:
+    """The vessel at the time under the cursor, and the first failure (if any)."""
+    rows = []
+    if position is not None:
+        rows.append((position[0], position[1], "vessel"))
+    if failure is not None and np.isfinite(failure[0]):
+        rows.append((failure[0], failure[1], "first failure"))
+    frame = pd.DataFrame(rows, columns=["lon", "lat", "what"])
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what"]).opts(
+        marker="triangle", size=16, color="what",
+        cmap={"vessel": "#00c853", "first failure": "#d50000"}, line_color="black",
+        **_MAP_OPTS)
+
+
+# --------------------------------------------------------------------------------------------
+# Window grid (Figure 10)
+# --------------------------------------------------------------------------------------------
+def _night(colour: str) -> str:
+    """The colour darkened to 65 %: the grid's night shading."""
+    rgb = [int(colour[i:i + 2], 16) for i in (1, 3, 5)]
+    return "#" + "".join(f"{int(c * 0.65):02x}" for c in rgb)
+
+
+def _block_cells(grid, name, offset, selected) -> pd.DataFrame:
+    values = grid[name].values
+    ok = grid[f"ok_{name}"].values.astype(bool)
+    day = grid["daylight"].values.astype(bool).ravel()
+    n, m = values.shape
+    hours = grid["hour"].values
+    dates = pd.DatetimeIndex(grid["date"].values)
+    ii, jj = np.meshgrid(np.arange(n), np.arange(m), indexing="ij")
+    ii, jj = ii.ravel(), jj.ravel()
+    status = np.where(np.isnan(values), "no data", np.where(ok, "ok", "exceeded")).ravel()
+    palette = pd.Series(GRID_COLOURS)
+    colour = np.where(day, palette[status].values, palette.map(_night)[status].values)
+    y0 = offset + (n - 1 - ii).astype(float)
+    x = hours[jj].astype(float)
+    chosen = np.zeros(n * m, bool)
+    if selected is not None:
+        chosen = (ii == selected[0]) & (hours[jj] == selected[1])
+    title, limit_name, unit, decimals = _GRID_BLOCKS[name]
+    limit = float(grid.attrs[limit_name])
+    return pd.DataFrame({
+        "x0": x - 0.5, "y0": y0, "x1": x + 0.5, "y1": y0 + 1.0, "colour": colour,
+        "edge": np.where(chosen, "#000000", "#ffffff"), "edge_width": np.where(chosen, 3.0, 0.5),
+        "block": f"{title} ≤ {limit:.{decimals}f} {unit}",
+        "value": np.round(values.ravel(), 3), "date": dates[ii].strftime("%a %d %b"),
+        "hour": [f"{h:02d}:00" for h in hours[jj]],
+        "status": np.where(day, status, np.char.add(status.astype(str), ", night"))})
+
+
+def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
+    """The seed's Figure 10 as one element: three blocks of days (rows) × departure hours
+    (columns) — bow heave at the site, max MSI Port → Site, max MSI Site → Port — each cell
+    green within its limit, red above it, grey without data, darker at night.
+
+    Parameters
+    ----------
+    grid : xarray.Dataset or None
+        Output of :func:`owm_panel.windows.window_grid` (or the app's live grid).
+    selected : tuple (day index, hour), optional
+        Cell outlined in every block (the selected departure).
+    height : int, optional
+        Plot height [px]; by default it grows with the number of days.
+
+    Returns
+    -------
+    hv.Rectangles
+        One glyph, so that a change of limits redraws one glyph; it carries the plot's title,
+        axes and size. :func:`window_titles` labels the blocks.
+
+    Notes
+    -----
+    With ``n`` days, block ``b`` (0 at the top) occupies y ∈ [(2 − b)(n + 1), (2 − b)(n + 1) + n];
+    day ``i`` of it spans y ∈ [offset + n − i − 1, offset + n − i] and hour ``h`` spans
+    x ∈ [h − 0.5, h + 0.5]: :func:`grid_cell` inverts this for a click.
+    """
+    columns = ["x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "block", "value",
+               "date", "hour", "status"]
+    if grid is None:
+        cells = pd.DataFrame({c: [] for c in columns})
+        n, ticks = 1, [(0.5, "")]
+    else:
+        n = grid.sizes["date"]
+        cells = pd.concat([_block_cells(grid, name, (2 - b) * (n + 1), selected)
+                           for b, name in enumerate(_GRID_BLOCKS)], ignore_index=True)
+        cells = cells.sort_values("edge_width", kind="stable")  # the outline drawn last
+        dates = pd.DatetimeIndex(grid["date"].values)
+        step = int(np.ceil(n / 10)) if n > 12 else 1  # a season: about ten labels per block
+        ticks = [((2 - b) * (n + 1) + n - 1 - i + 0.5, d.strftime("%d %b"))
+                 for b in range(3) for i, d in enumerate(dates) if i % step == 0]
+    return hv.Rectangles(cells, kdims=["x0", "y0", "x1", "y1"], vdims=columns[4:]).opts(
+        color="colour", line_color="edge", line_width="edge_width",
+        tools=["hover"], hover_tooltips=[("", "@block"), ("day", "@date"),
+                                         ("departure", "@hour"), ("value", "@value"),
+                                         ("", "@status")],
+        title="Weather windows (Figure 10)", xlabel="Departure hour [UTC]", ylabel="",
+        yticks=ticks, height=height or min(140 + 3 * 24 * n, 720), responsive=True,
+        toolbar=None)
+
+
+def window_titles(grid) -> hv.Labels:
+    """The block titles of :func:`window_cells`, each with its limit (``≤ 25 %``)."""
+    if grid is None:
+        labels = pd.DataFrame({"x": [], "y": [], "text": []})
+    else:
+        n = grid.sizes["date"]
+        hours = grid["hour"].values
+        texts = [f"{title} ≤ {float(grid.attrs[limit]):.{decimals}f} {unit}"
+                 for title, limit, unit, decimals in _GRID_BLOCKS.values()]
+        labels = pd.DataFrame({"x": [float(hours[0]) - 0.5] * 3,
+                               "y": [(2 - b) * (n + 1) + n + 0.45 for b in range(3)],
+                               "text": texts})
+    return hv.Labels(labels, kdims=["x", "y"], vdims=["text"]).opts(
+        text_align="left", text_baseline="bottom", text_font_size="10pt",
+        text_font_style="bold")
+
+
+def window_grid_plot(grid, *, selected=None, height=None) -> hv.Overlay:
+    """:func:`window_cells` with :func:`window_titles` (a static Figure 10, e.g. a report)."""
+    return (window_cells(grid, selected=selected, height=height) * window_titles(grid)).opts(
+        framewise=True, show_legend=False)
+
+
+def grid_cell(grid, x: float, y: float) -> tuple[int, int] | None:
+    """(day index, hour) of the cell of :func:`window_grid_plot` at (x, y), or None."""
+    if grid is None:
+        return None
+    n = grid.sizes["date"]
+    row = int(np.floor(y)) % (n + 1)
+    if row >= n or not 0 <= y < 3 * (n + 1):
+        return None  # the gap between two blocks
+    return n - 1 - row, round(x)
+
+
+# --------------------------------------------------------------------------------------------
+# Trip (Figures 8–9)
+# --------------------------------------------------------------------------------------------
+def _trip_steps(trip):
+    """Times, phases and values of the steps at sea (padding dropped)."""
+    names = ("bow_heave", "msi", "hs", "hs_sea", "hs_swell", "tp_swell", "dir_swell", "course")
+    if trip is None:  # no steps: an empty trip sets no axis range
+        return (np.array([], "datetime64[ns]"), np.array([], np.int8),
+                {k: np.array([]) for k in names})
+    keep = trip["phase"].values >= 0
+    return (trip["time"].values[keep], trip["phase"].values[keep],
+            {k: trip[k].values[keep].astype(float) for k in names})
+
+
+def _phase_spans(t, phase) -> hv.VSpans:
+    codes = [c for c in PHASE_COLOURS if (phase == c).any()]
+    # Typed columns even when empty: the first layer decides that the axis shows datetimes.
+    frame = pd.DataFrame({
+        "x0": np.array([t[np.nonzero(phase == c)[0][0]] for c in codes], "datetime64[ns]"),
+        "x1": np.array([t[np.nonzero(phase == c)[0][-1]] for c in codes], "datetime64[ns]"),
+        "phase": [_PHASE_NAMES[c] for c in codes]})
+    colours = {_PHASE_NAMES[c]: v for c, v in PHASE_COLOURS.items()}
+    frame = frame.rename(columns={"x0": "time", "x1": "time_end"})
+    # The span's start is the panels' "time" axis, so that every layer shares one range.
+    return hv.VSpans(frame, kdims=[_TIME, "time_end"], vdims=["phase"]).opts(
+        color=hv.dim("phase").categorize(colours), alpha=0.35, line_alpha=0, framewise=True)
+
+
+def phase_spans(trip) -> hv.VSpans:
+    """The sail-out, operation and sail-in of a trip as shaded time spans."""
+    t, phase, _ = _trip_steps(trip)
+    return _phase_spans(t, phase)
+
+
+def trip_bodies(trip) -> list:
+    """The data of the five panels of :func:`trip_panels` (curves, no shading or limits)."""
+    t, _, v = _trip_steps(trip)
+    # An explicit time range per trip: a range shared between panels otherwise only grows.
+    xlim = (t[0], t[-1]) if t.size else (None, None)
+
+    def curve(name, key, colour, ylabel):
+        return hv.Curve((t, v[key]), _TIME, hv.Dimension(name, label=ylabel)).opts(
+            color=colour, line_width=2, tools=["hover"], framewise=True, xlim=xlim)
+
+    def scatter(key, colour, what):
+        return hv.Scatter((t, v[key]), _TIME, hv.Dimension("direction", label="Direction [°]",
+                                                           range=(0, 360))).relabel(what).opts(
+            color=colour, size=3, framewise=True, xlim=xlim)
+
+    return [
+        curve("bow_heave", "bow_heave", "#1f77b4", label("bow_heave")),
+        curve("msi", "msi", "#6a3d9a", label("msi")),
+        curve("hs", "hs", "#000000", "Hs [m]").relabel("total")
+        * curve("hs", "hs_sea", "#2ca02c", "Hs [m]").relabel("sea")
+        * curve("hs", "hs_swell", "#ff7f0e", "Hs [m]").relabel("swell"),
+        curve("tp_swell", "tp_swell", "#ff7f0e", label("tp_swell")),
+        scatter("dir_swell", "#ff7f0e", "swell from") * scatter("course", "#1f77b4",
+                                                                "vessel course"),
+    ]
+
+
+def trip_panels(trip) -> list[hv.Overlay]:
+    """The seed's Figures 8–9 for one trip: bow heave, MSI, Hs (sea, swell, total), swell Tp,
+    directions (swell coming-from and vessel course), with the phases shaded.
+
+    Parameters
+    ----------
+    trip : xarray.Dataset or None
+        One trip of a trips dataset (dims ``step``; ``time, phase, bow_heave, msi, hs,
+        hs_sea, hs_swell, tp_swell, dir_swell, course``).
+
+    Returns
+    -------
+    list of hv.Overlay
+        Five panels sharing the time axis (:func:`phase_spans` under :func:`trip_bodies`).
+        Limits and the first failure are drawn by :func:`trip_marks` (they change with the
+        criteria, the data do not).
+    """
+    return [(phase_spans(trip) * body).opts(**trip_panel_options(i))
+            for i, body in enumerate(trip_bodies(trip))]
+
+
+#: Title and y label of each panel of :func:`trip_panels`.
+_TRIP_PANELS = (("Bow heave at the transfer point", label("bow_heave")),
+                ("Motion sickness incidence (2 h)", label("msi")),
+                ("Significant wave height (sea and swell)", "Hs [m]"),
+                ("Swell peak period", label("tp_swell")),
+                ("Swell direction and vessel course", "Direction [°]"))
+
+
+def trip_panel_options(i: int) -> dict:
+    """Plot options of panel ``i`` of :func:`trip_panels` (also for overlays built on it)."""
+    title, ylabel = _TRIP_PANELS[i]
+    return {"title": title, "ylabel": ylabel, "xlabel": "Time [UTC]", "height": 170,
+            "responsive": True, "framewise": True, "legend_position": "right",
+            "show_legend": i >= 2}
+
+
+def trip_marks(trip, verdict) -> list[hv.Overlay]:
+    """Limits (dashed red, over the phases they apply to) and the first failure (a red
+    vertical line) for the bow-heave and MSI panels of :func:`trip_panels`.
+
+    Parameters
+    ----------
+    trip : xarray.Dataset or None
+        The trip (for the phases' times).
+    verdict : dict
+        ``limits`` (MSI out [%], bow heave [m], MSI in [%]), ``failure`` and ``failure_time``
+        (see :class:`owm_panel.app.state.PlanState`).
+    """
+    t, phase, _ = _trip_steps(trip)
+    limits = verdict.get("limits", (np.nan, np.nan, np.nan)) if trip is not None else (
+        np.nan,) * 3
+    failure = verdict.get("failure", "") if trip is not None else ""
+
+    def limit_line(codes_limits, name):
+        xs, ys = [], []
+        for code, value in codes_limits:
+            inside = np.nonzero(phase == code)[0]
+            if inside.size and np.isfinite(value):
+                xs += [t[inside[0]], t[inside[-1]], np.datetime64("NaT")]
+                ys += [value, value, np.nan]
+        x = np.array(xs, dtype="datetime64[ns]") if xs else np.array([], "datetime64[ns]")
+        # the panel's own quantity: a limit never widens another panel's axis
+        return hv.Curve((x, np.array(ys, dtype=float)), _TIME, name).opts(
+            color="#d50000", line_dash="dashed", line_width=2, framewise=True)
+
+    def failure_line(prefix):
+        hit = bool(failure) and failure.startswith(prefix)
+        return hv.VLines([verdict["failure_time"]] if hit else []).opts(
+            color="#d50000", line_width=2, line_dash="dotted")
+
+    return [limit_line([(1, limits[1])], "bow_heave") * failure_line("operation"),
+            limit_line([(0, limits[0]), (2, limits[2])], "msi") * failure_line("sail-")]
+
+
+# --------------------------------------------------------------------------------------------
+# Comparison (Figures 11–12) and ensembles
+# --------------------------------------------------------------------------------------------
+def comparison_bars(calibration) -> hv.Bars:
+    """The seed's Figure 11: per pair of limits (MSI, bow heave), the shares of trips both
+    planners accept (true positives, grey) and on which they disagree (false positives and
+    false negatives, coloured), stacked. [%]"""
+    kinds = ("true positive", "false positive", "false negative")
+    if calibration is None:  # one zero bar: an empty stacked Bars cannot be drawn
+        frame = pd.DataFrame({"pair": ["no results"] * 3, "kind": kinds, "share": [0.0] * 3})
+    else:
+        msi = calibration["msi_limit"].values
+        bow = calibration["bow_heave_limit"].values
+        rows = []
+        for i, a in enumerate(msi):
+            for j, b in enumerate(bow):
+                pair = f"{a:g}% / {b:.1f} m"
+                for kind in kinds:
+                    rows.append((pair, kind, 100 * float(
+                        calibration[kind.replace(" ", "_")].values[i, j])))
+        frame = pd.DataFrame(rows, columns=["pair", "kind", "share"])
+    return hv.Bars(frame, kdims=[hv.Dimension("pair", label="MSI limit / bow-heave limit"),
+                                 "kind"],
+                   vdims=[hv.Dimension("share", label="Trips [%]")]).opts(
+        stacked=True, cmap={"true positive": "#9e9e9e", "false positive": "#ef6c00",
+                            "false negative": "#1e88e5"}, xrotation=90, height=380,
+        responsive=True, tools=["hover"], legend_position="top", legend_cols=3,
+        title="Motion planner vs calibrated Hs planner (Figure 11)", framewise=True)
+
+
+def monthly_bars(monthly) -> hv.Bars:
+    """The seed's Figure 12: monthly success rates of both planners. [%]"""
+    if monthly is None:
+        frame = pd.DataFrame({"month": ["no results"] * 2, "planner": ["motions",
+                                                                        "Hs thresholds"],
+                              "rate": [0.0, 0.0]})
+    else:
+        months = [str(m) for m in monthly["month"].values]
+        frame = pd.DataFrame({
+            "month": months * 2,
+            "planner": ["motions"] * len(months) + ["Hs thresholds"] * len(months),
+            "rate": np.concatenate([monthly["success_rate_motion"].values,
+                                    monthly["success_rate_hs"].values]) * 100})
+    return hv.Bars(frame, kdims=["month", "planner"],
+                   vdims=[hv.Dimension("rate", label="Success rate [%]", range=(0, 100))]).opts(
+        cmap={"motions": "#6a3d9a", "Hs thresholds": "#9e9e9e"}, height=300, responsive=True,
+        tools=["hover"], title="Monthly success rate of both planners (Figure 12)",
+        framewise=True, xlabel="")
+
+
+def probability_plot(probability) -> hv.Overlay:
+    """Ensemble probability of success per departure (share of members feasible). [%]"""
+    if probability is None:
+        t, p = np.array([], "datetime64[ns]"), np.array([])
+        title = "Probability of success (no ensemble members in the data)"
+    else:
+        t = probability["departure"].values
+        p = 100 * probability["probability_of_success"].values.astype(float)
+        title = (f"Probability of success per departure "
+                 f"({int(probability.attrs['n_members'])} members)")
+    dim = hv.Dimension("probability", label="P(success) [%]", range=(0, 100))
+    return (hv.Curve((t, p), hv.Dimension("departure", label="Departure [UTC]"), dim)
+            * hv.Scatter((t, p), hv.Dimension("departure", label="Departure [UTC]"),
+                         dim).opts(size=6, tools=["hover"], framewise=True)).opts(
+        title=title, height=260, responsive=True, framewise=True)

@@ -1,0 +1,985 @@
+"""The planning session as ``param`` models: no Panel, no HoloViews (a test checks it).
+
+One :class:`PlanState` per browser session holds a :class:`~owm_panel.scenario.Scenario` (the
+inputs, with their units and bounds) and what was computed from it. Changes are sorted by what
+they cost:
+
+- **criteria** (MSI limits, rung spacing and count, whether the sail-in counts) re-judge the
+  stored phase maxima with :func:`owm_panel.windows.apply_criteria` (milliseconds; no physics);
+- **trip inputs** (work duration, departure hours, longest time at sea) re-simulate the trips
+  but keep the Figure-10 window grid, which does not depend on them;
+- **physics inputs** (files, route, speeds, landing, dates, engine, MSI measure, time step)
+  re-simulate trips and grid.
+
+A run (:meth:`PlanState.run`) works on a snapshot of the scenario in a worker thread
+(``asyncio.to_thread``) and reports ``progress``; the session stays responsive and a change made
+during a run triggers one more run when it ends.
+
+Safety: every file the session reads resolves (symlinks followed) inside the configured data
+folder or the shipped ``sample_data/`` folder (:class:`DataFolder`); uploads are TOML text only,
+size-limited, parsed with :mod:`tomllib` (never unpickled or evaluated); every user error is kept
+in ``error`` (one line) and the session keeps its previous, valid state.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import contextlib
+import itertools
+import json
+import tempfile
+import threading
+import time
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import param
+import xarray as xr
+
+from .. import compare, metocean, windows
+from ..errors import DataFileError, OwmError, ScenarioError
+from ..nomenclature import NOMENCLATURE
+from ..route import Route
+from ..scenario import Results, Scenario
+
+__all__ = [
+    "COASTLINE",
+    "CRITERIA_PARAMETERS",
+    "DEFAULT_SCENARIO",
+    "MAX_UPLOAD_BYTES",
+    "SAMPLE_DIR",
+    "TRIP_PARAMETERS",
+    "DataFolder",
+    "PlanState",
+    "RunOutput",
+    "compute",
+    "departures_table",
+    "live_grid",
+    "read_coastline",
+]
+
+#: The shipped sample folder (read-only, always readable besides the data folder).
+SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_data"
+#: What the app opens with no argument: the Horns Rev 3 forecast with the demo CTV.
+DEFAULT_SCENARIO = SAMPLE_DIR / "horns_rev3_forecast.toml"
+#: Land polygons of the shipped domain (GeoJSON), drawn on the map.
+COASTLINE = SAMPLE_DIR / "coastline.geojson"
+#: Largest scenario upload accepted; a scenario file is a few kB. [bytes]
+MAX_UPLOAD_BYTES = 256 * 1024
+
+#: Scenario parameters judged from stored maxima (no physics).
+CRITERIA_PARAMETERS = ("msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing", "rungs",
+                       "require_sail_in")
+#: Scenario parameters that change the trips but not the window grid.
+TRIP_PARAMETERS = ("operation_hours", "departure_hours", "max_time_at_sea_hours")
+_NOT_INPUTS = ("name", "title", "base_dir")
+_FILE_FIELDS = (("data.metocean", "metocean"), ("data.bathymetry", "bathymetry"),
+                ("data.vessel", "vessel"))
+_VESSEL_SUFFIXES = (".nc", ".re1", ".csv")
+_DATA_SUFFIXES = (".nc", ".csv")
+#: Share of a run's progress bar given to each stage (engine tables, trips and grid, comparison).
+_STAGES = {"engine": (0.0, 0.2), "trips": (0.2, 0.8), "grid": (0.8, 0.85), "compare": (0.85, 1.0)}
+
+
+# --------------------------------------------------------------------------------------------
+# Files: the data folder
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DataFolder:
+    """The folders a session may read: the configured data folder and the shipped samples.
+
+    Parameters
+    ----------
+    root : path
+        The configured data folder (``owm-panel serve --data-dir``); the shipped
+        ``sample_data/`` folder when omitted.
+    """
+
+    root: Path = SAMPLE_DIR
+
+    def __post_init__(self):
+        root = Path(self.root).expanduser().resolve()
+        if not root.is_dir():
+            raise DataFileError(f"data folder '{self.root}' does not exist; expected a folder")
+        object.__setattr__(self, "root", root)
+
+    @property
+    def roots(self) -> tuple[Path, ...]:
+        """Readable folders, the data folder first."""
+        return (self.root,) if self.root == SAMPLE_DIR.resolve() else (
+            self.root, SAMPLE_DIR.resolve())
+
+    def label(self, path) -> str:
+        """Short name of a readable file: ``samples/…`` or ``data/…``."""
+        path = Path(path).resolve()
+        for root in self.roots:
+            if path.is_relative_to(root):
+                tag = "samples" if root == SAMPLE_DIR.resolve() else "data"
+                return f"{tag}/{path.relative_to(root).as_posix()}"
+        return path.name
+
+    def resolve(self, name, *, what="file", base=None) -> Path:
+        """The real path of ``name`` if it lies inside a readable folder, else an error.
+
+        Relative names resolve against ``base`` (default: the data folder); ``..`` and symlinks
+        are resolved first, so neither can lead outside.
+        """
+        raw = Path(str(name)).expanduser()
+        candidate = raw if raw.is_absolute() else Path(base or self.root) / raw
+        real = candidate.resolve()
+        if not any(real.is_relative_to(r) for r in self.roots):
+            raise DataFileError(
+                f"{what} '{name}' resolves to '{real}', outside the data folder "
+                f"'{self.root}'; expected a file under the data folder or the shipped samples")
+        return real
+
+    def files(self, suffixes, *, limit=500) -> list[Path]:
+        """Readable files with one of ``suffixes``, sorted by label (hidden files skipped; at
+        most ``limit`` per folder, so that a huge folder cannot stall a session)."""
+        found = {}
+        for root in self.roots:
+            for p in itertools.islice(root.rglob("*"), 20 * limit):
+                if len(found) >= limit * len(self.roots):
+                    break
+                rel = p.relative_to(root)
+                if (p.suffix.lower() in suffixes and p.is_file()
+                        and not any(part.startswith(".") for part in rel.parts)):
+                    try:
+                        found[self.label(self.resolve(p))] = p.resolve()
+                    except DataFileError:  # a symlink pointing outside: not offered
+                        continue
+        return [found[k] for k in sorted(found)]
+
+    def catalogue(self) -> dict[str, dict[str, str]]:
+        """Readable files by kind: ``scenario``, ``metocean``, ``bathymetry``, ``vessel``;
+        each ``{label: path}``. NetCDF files are sorted by their variables (header only)."""
+        out = {"scenario": {}, "metocean": {}, "bathymetry": {}, "vessel": {}}
+        for p in self.files((".toml",)):
+            out["scenario"][self.label(p)] = str(p)
+        for p in self.files(tuple(set(_VESSEL_SUFFIXES) | set(_DATA_SUFFIXES))):
+            st = p.stat()
+            kind = _file_kind(str(p), st.st_size, st.st_mtime_ns)
+            if kind in out:
+                out[kind][self.label(p)] = str(p)
+        return out
+
+    def check_scenario(self, scenario: Scenario, *, source: str) -> None:
+        """Raise if a file named by ``scenario`` lies outside the readable folders."""
+        for key, name in _FILE_FIELDS:
+            values = getattr(scenario, name)
+            for v in values if isinstance(values, list) else [values]:
+                try:
+                    self.resolve(v, what=f"scenario '{source}': '{key}'", base=scenario.base_dir)
+                except DataFileError as exc:
+                    raise ScenarioError(str(exc)) from None
+
+
+@lru_cache(maxsize=256)
+def _file_kind(path: str, size: int, mtime_ns: int) -> str:
+    """What a data file holds, from its header (keyed on path, size and mtime)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".re1":
+        return "vessel"
+    if suffix == ".csv":
+        with open(p, encoding="utf-8", errors="replace") as f:
+            head = f.read(4096).lower()
+        return "vessel" if {"dof", "amplitude", "phase"} <= set(
+            c.strip() for c in head.replace("\n", ",").split(",")) else "metocean"
+    try:
+        import netCDF4
+
+        with netCDF4.Dataset(p) as nc:
+            names = set(nc.variables)
+            schema = getattr(nc, "owm_panel_schema", "")
+    except (OSError, RuntimeError):
+        return "unreadable"
+    if "rao_real" in names or {"added_mass", "excitation_force"} <= names:
+        return "vessel"
+    if schema.startswith("bathymetry") or "elevation" in names:
+        return "bathymetry"
+    if schema.startswith("trips"):
+        return "results"
+    return "metocean"
+
+
+@lru_cache(maxsize=8)
+def _coastline(path: str, mtime_ns: int):
+    with open(path, encoding="utf-8") as f:
+        raw = json.load(f)
+    polygons = []
+    for feature in raw.get("features", []):
+        geom = feature.get("geometry") or {}
+        parts = ([geom.get("coordinates", [])] if geom.get("type") == "Polygon"
+                 else geom.get("coordinates", []) if geom.get("type") == "MultiPolygon" else [])
+        for rings in parts:
+            if rings:
+                polygons.append([np.asarray(r, dtype=float)[:, :2] for r in rings])
+    return polygons
+
+
+def read_coastline(path=COASTLINE) -> list[list[np.ndarray]]:
+    """Land polygons of a GeoJSON file: a list of polygons, each ``[outer, *holes]`` of
+    (n, 2) arrays of (lon, lat) [°E, °N]."""
+    p = Path(path)
+    try:
+        return _coastline(str(p.resolve()), p.stat().st_mtime_ns)
+    except (OSError, ValueError) as exc:
+        raise DataFileError(f"coastline file '{p}' cannot be read ({exc}); expected GeoJSON "
+                            "polygons") from None
+
+
+@lru_cache(maxsize=8)
+def _bathymetry(path: str, mtime_ns: int) -> xr.Dataset:
+    return metocean.open_bathymetry(path).load()
+
+
+# --------------------------------------------------------------------------------------------
+# Live products: pure functions of stored results and criteria
+# --------------------------------------------------------------------------------------------
+def live_grid(grid: xr.Dataset, criteria: windows.Criteria) -> xr.Dataset:
+    """The window grid judged against ``criteria`` (the ``ok_*`` flags and limit attributes),
+    without recomputing its values. NaN (no data) is never ok."""
+    flags = {}
+    for name, limit in (("bow_heave_site", criteria.bow_heave_limit),
+                        ("msi_max_out", criteria.msi_sail_out_limit),
+                        ("msi_max_in", criteria.msi_sail_in_limit)):
+        value = grid.variables[name]
+        flags[f"ok_{name}"] = xr.Variable(value.dims, value.values <= limit,
+                                          attrs=dict(grid.variables[f"ok_{name}"].attrs))
+    out = grid.assign(flags)  # one merge, not one per flag
+    out.attrs.pop("bow_heave_limit_override", None)
+    out.attrs.update(criteria.to_attrs())
+    return out
+
+
+def _unit(name: str) -> str:
+    q = NOMENCLATURE.get(name)
+    return {"percent": "%", "1": ""}.get(q.units, q.units) if q else ""
+
+
+def departures_table(evaluated: xr.Dataset) -> pd.DataFrame:
+    """One row per departure: verdict, phase maxima, first failure and the "why" sentence.
+
+    Columns carry their unit in brackets (e.g. ``msi_max_sail_out [%]``); ``verdict`` is
+    ``feasible``, ``not feasible`` or ``unknown`` (no data never reads as feasible).
+    """
+    departure = pd.DatetimeIndex(evaluated["departure"].values)
+    feasible = evaluated["feasible"].values.astype(bool)
+    unknown = evaluated["unknown"].values.astype(bool)
+    verdict = np.where(unknown, "unknown", np.where(feasible, "feasible", "not feasible"))
+    frame = {"departure [UTC]": departure.strftime("%Y-%m-%d %H:%M"), "verdict": verdict,
+             "failure": evaluated["failure"].values.astype(str)}
+    ft = pd.DatetimeIndex(evaluated["failure_time"].values)
+    frame["failure_time [UTC]"] = np.where(ft.isna(), "", ft.strftime("%Y-%m-%d %H:%M"))
+    for name in ("failure_value", "msi_max_sail_out", "bow_heave_max_operation",
+                 "msi_max_sail_in", "hs_max_sail_out", "hs_max_operation"):
+        unit = _unit(name) if name != "failure_value" else "% or m"
+        frame[f"{name} [{unit}]"] = np.round(evaluated[name].values.astype(float), 4)
+    # explain() is per trip: fine for an export, never on a slider's path.
+    frame["why"] = [windows.explain(evaluated, i) for i in range(departure.size)]
+    return pd.DataFrame(frame)
+
+
+# --------------------------------------------------------------------------------------------
+# A run
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunOutput:
+    """What one run computed (immutable; criteria are applied afterwards, live).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The snapshot that was run.
+    trips : xarray.Dataset
+        Trips (dims trip × step, and ``member`` for an ensemble).
+    grid : xarray.Dataset or None
+        Window grid (dims date × hour, and ``member``).
+    maxima : list of xarray.Dataset
+        :func:`owm_panel.windows.phase_maxima` per member (one item without members).
+    trip_maxima : xarray.Dataset
+        :func:`owm_panel.compare.trip_maxima` of the control member.
+    calibration : xarray.Dataset or None
+        :func:`owm_panel.compare.calibrate` over the seed's 81 limit pairs (None if no trip is
+        known).
+    seconds : float
+        Wall time of the run. [s]
+    """
+
+    scenario: Scenario
+    trips: xr.Dataset
+    grid: xr.Dataset | None
+    maxima: list
+    trip_maxima: xr.Dataset
+    calibration: xr.Dataset | None
+    seconds: float
+
+
+def _stage(progress, name):
+    lo, hi = _STAGES[name]
+
+    def report(done, total):
+        if progress is not None and total:
+            progress(lo + (hi - lo) * min(max(done / total, 0.0), 1.0))
+
+    return report
+
+
+def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
+    """Simulate ``scenario`` (trips, grid unless given, maxima, calibration); thread-safe.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A snapshot nobody else modifies during the run.
+    grid : xarray.Dataset, optional
+        A window grid still valid for ``scenario`` (only trip inputs changed): reused.
+    progress : callable, optional
+        ``progress(fraction)`` with a fraction in [0, 1].
+    """
+    start = time.perf_counter()
+    _, _, rao = scenario.load_inputs()
+    # Build (or load) the engine tables first, so that a first run shows their progress.
+    scenario.make_engine(rao, progress=_stage(progress, "engine"))
+    _stage(progress, "engine")(1, 1)
+    res = scenario.run(progress=_stage(progress, "trips"), window_grid=grid is None)
+    grid = res.grid if grid is None else grid
+    _stage(progress, "grid")(1, 1)
+    trips = res.trips
+    members = range(trips.sizes["member"]) if "member" in trips.dims else [None]
+    maxima = [windows.phase_maxima(trips if m is None else trips.isel(member=m))
+              for m in members]
+    control = trips if "member" not in trips.dims else trips.isel(member=0)
+    tmax = compare.trip_maxima(control)
+    known = ~(tmax["unknown_sail_out"] | tmax["unknown_operation"])
+    calibration = compare.calibrate(tmax) if bool(known.any()) else None
+    _stage(progress, "compare")(1, 1)
+    return RunOutput(scenario=scenario, trips=trips, grid=grid, maxima=maxima,
+                     trip_maxima=tmax, calibration=calibration,
+                     seconds=time.perf_counter() - start)
+
+
+class _RunCache:
+    """The last few runs, shared by the sessions of a server: a plan that another session
+    already ran opens without physics. Keyed on the scenario's TOML text and the identity
+    (path, size, mtime) of every file it reads; run outputs are never modified."""
+
+    def __init__(self, size=4):
+        self.size = size
+        self._items: collections.OrderedDict = collections.OrderedDict()
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(scenario: Scenario, folder: DataFolder):
+        files = []
+        for _, name in _FILE_FIELDS:
+            values = getattr(scenario, name)
+            for v in values if isinstance(values, list) else [values]:
+                p = folder.resolve(v, base=scenario.base_dir)
+                try:
+                    st = p.stat()
+                except OSError:
+                    return None  # a missing file: let the run say so
+                files.append((str(p), st.st_size, st.st_mtime_ns))
+        return scenario.to_toml(), tuple(files)
+
+    def get(self, scenario, folder):
+        key = self._key(scenario, folder)
+        with self._lock:
+            if key is None or key not in self._items:
+                return None
+            self._items.move_to_end(key)
+            return self._items[key]
+
+    def put(self, scenario, folder, out):
+        key = self._key(scenario, folder)
+        if key is None:
+            return
+        with self._lock:
+            self._items[key] = out
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+
+    def clear(self):
+        with self._lock:
+            self._items.clear()
+
+
+_RUNS = _RunCache()
+
+
+# --------------------------------------------------------------------------------------------
+# The session
+# --------------------------------------------------------------------------------------------
+class PlanState(param.Parameterized):
+    """One planning session: the scenario, the files it may read, results and selection.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        The configured data folder (default: the shipped ``sample_data/``).
+    scenario_path : path, optional
+        Scenario to open (default: the Horns Rev 3 forecast sample); a file that cannot be
+        opened leaves the default inputs and says why in ``error``.
+    """
+
+    scenario = param.ClassSelector(class_=Scenario, constant=True,
+                                   doc="The plan's inputs (one object per session)")
+    scenario_file = param.Selector(default=None, objects=[], allow_None=True,
+                                   label="Scenario", check_on_set=False,
+                                   doc="Shipped samples and TOML files under the data folder")
+    metocean_files = param.ListSelector(default=[], objects=[], label="Metocean data",
+                                        doc="Forecast or hindcast file(s), merged on read")
+    bathymetry_file = param.Selector(default=None, objects=[], allow_None=True,
+                                     check_on_set=False, label="Bathymetry")
+    vessel_file = param.Selector(default=None, objects=[], allow_None=True,
+                                 check_on_set=False, label="Vessel (RAO file)",
+                                 doc="The shipped demo CTV or an RAO file under the data folder")
+    landing = param.Number(default=180.0, bounds=(0.0, 359.0), step=1.0,
+                           label="Boat-landing orientation [°]",
+                           doc="Direction the ladder faces, clockwise from N; the bow points "
+                               "the opposite way")
+    auto_run = param.Boolean(default=True, label="Re-run when the plan changes",
+                             doc="Re-simulate automatically after a route, speed, schedule or "
+                                 "engine change")
+
+    evaluated = param.Parameter(default=None, doc="Trips judged against the current criteria")
+    grid = param.Parameter(default=None, doc="Window grid judged against the current criteria")
+    comparison = param.Dict(default={}, doc="Hs-threshold comparison products")
+    selected_trip = param.Integer(default=0, bounds=(0, None), doc="Position of the selected trip")
+    trip = param.Parameter(default=None, doc=(
+        "The selected trip's steps (time, phase, position, motions, metocean); changes with "
+        "the selection or a run, never with the criteria"))
+    verdict = param.Dict(default={}, doc=(
+        "The selected trip judged against the current criteria: departure, feasible, unknown, "
+        "failure, failure_time, failure_lon, failure_lat, limits (MSI out [%], bow heave [m], "
+        "MSI in [%]), why"))
+    failure_point = param.Parameter(default=None, doc=(
+        "(lon, lat) of the selected trip's first failure, None if none; set only when it moves"))
+    cursor_time = param.Parameter(default=None, doc="Time under the cursor in the trip plot")
+    generation = param.Integer(default=0, doc="Count of changes to the run inputs")
+    stale = param.Boolean(default=True, doc="The results do not reflect the current inputs")
+    running = param.Boolean(default=False)
+    progress = param.Integer(default=0, bounds=(0, 100), doc="Progress of the current run [%]")
+    status = param.String(default="", doc="Last message (one line)")
+    error = param.String(default="", doc="Last user error (one line), empty when none")
+
+    def __init__(self, *, data_dir=None, scenario_path=None):
+        super().__init__(scenario=Scenario())
+        #: Context manager wrapped around each batch of result updates. The app installs
+        #: Panel's ``hold(freeze=True)``, so that one change re-renders the page once.
+        self.batch = contextlib.nullcontext
+        self.folder = DataFolder(SAMPLE_DIR if data_dir is None else data_dir)
+        self._trip_key = None
+        self._run: RunOutput | None = None
+        self._grid_dirty = True
+        self._rerun = False
+        self._refresh_catalogue()
+        self.scenario.param.watch(self._on_criteria, list(CRITERIA_PARAMETERS))
+        inputs = [p for p in self.scenario.param if p not in (*CRITERIA_PARAMETERS,
+                                                              *_NOT_INPUTS)]
+        self.scenario.param.watch(self._on_inputs, inputs)
+        self.scenario.param.watch(self._sync_files, ["metocean", "bathymetry", "vessel",
+                                                     "landings"])
+        self.param.watch(self._on_scenario_file, ["scenario_file"])
+        self.param.watch(self._on_file_choice, ["metocean_files", "bathymetry_file",
+                                                "vessel_file", "landing"])
+        self.param.watch(self._on_selection, ["selected_trip"])
+        self.load_scenario(DEFAULT_SCENARIO if scenario_path is None else scenario_path)
+
+    # --- loading -------------------------------------------------------------------------
+    def _refresh_catalogue(self):
+        cat = self.folder.catalogue()
+        self._catalogue = cat
+        self.param.scenario_file.objects = dict(cat["scenario"])
+        self.param.metocean_files.objects = dict(cat["metocean"])
+        self.param.bathymetry_file.objects = dict(cat["bathymetry"])
+        self.param.vessel_file.objects = dict(cat["vessel"])
+
+    def _offer(self, parameter, path: str):
+        """Make ``path`` a choice of ``parameter`` (a missing file is offered, marked)."""
+        objects = dict(parameter.objects) if isinstance(parameter.objects, dict) else {
+            str(o): o for o in parameter.objects}
+        if path not in objects.values():
+            tag = "" if Path(path).exists() else " (not found)"
+            objects[self.folder.label(path) + tag] = path
+            parameter.objects = objects
+
+    def load_scenario(self, path) -> bool:
+        """Open a scenario file from a readable folder; on error keep the current plan.
+
+        Returns whether it was loaded; the reason of a refusal is in ``error``.
+        """
+        try:
+            real = self.folder.resolve(path, what="scenario file")
+            if real.suffix.lower() != ".toml":
+                raise ScenarioError(f"scenario file '{path}': suffix '{real.suffix}'; expected "
+                                    "a .toml file")
+            new = Scenario.from_toml(real)
+            self.folder.check_scenario(new, source=str(path))
+        except OwmError as exc:
+            return self._fail(exc)
+        self._install(new, label=str(real))
+        return True
+
+    def load_upload(self, filename: str, data: bytes) -> bool:
+        """Open an uploaded scenario (TOML text only; relative paths under the data folder).
+
+        Returns whether it was loaded; the reason of a refusal is in ``error``.
+        """
+        name = Path(str(filename or "upload")).name
+        try:
+            if not name.lower().endswith(".toml"):
+                raise ScenarioError(f"upload '{name}': not a .toml file; expected a scenario "
+                                    "TOML file")
+            if data is None or len(data) > MAX_UPLOAD_BYTES:
+                size = 0 if data is None else len(data)
+                raise ScenarioError(f"upload '{name}': {size} bytes; expected at most "
+                                    f"{MAX_UPLOAD_BYTES} bytes (a scenario file)")
+            try:
+                text = bytes(data).decode("utf-8")
+                raw = tomllib.loads(text)
+            except UnicodeDecodeError as exc:
+                raise ScenarioError(f"upload '{name}': not UTF-8 text ({exc.reason} at byte "
+                                    f"{exc.start}); expected a TOML file") from None
+            except tomllib.TOMLDecodeError as exc:
+                raise ScenarioError(f"upload '{name}': not valid TOML ({exc}); expected a "
+                                    "scenario file") from None
+            new = Scenario.from_dict(raw, base_dir=self.folder.root, source=name)
+            self.folder.check_scenario(new, source=name)
+        except OwmError as exc:
+            return self._fail(exc)
+        self._install(new, label=f"upload: {name}")
+        return True
+
+    def _install(self, new: Scenario, *, label: str):
+        values = {k: v for k, v in new.param.values().items() if k != "name"}
+        self._loading = True
+        try:
+            with param.parameterized.batch_call_watchers(self.scenario):
+                self.scenario.param.update(**values)
+            objects = dict(self.param.scenario_file.objects)
+            if label not in objects.values():
+                objects[label if label.startswith("upload") else self.folder.label(label)] = label
+                self.param.scenario_file.objects = objects
+            with param.parameterized.discard_events(self):
+                self.scenario_file = label
+        finally:
+            self._loading = False
+        self._sync_files()
+        self._grid_dirty = True
+        self._run = None
+        self._trip_key = None
+        self.param.update(evaluated=None, grid=None, trip=None, verdict={}, failure_point=None,
+                          comparison={},
+                          selected_trip=0, cursor_time=None, error="", stale=True,
+                          status=f"opened {self.scenario.title}",
+                          generation=self.generation + 1)
+
+    def _on_scenario_file(self, *events):
+        new = events[-1].new
+        if self._loading or new is None or str(new).startswith("upload: "):
+            return
+        self.load_scenario(new)
+
+    def _sync_files(self, *events):
+        """Show the scenario's files (and first landing) in the choosers."""
+        sc = self.scenario
+        met = [str(self._real(p)) for p in sc.metocean]
+        for p in met:
+            self._offer(self.param.metocean_files, p)
+        paths = {"bathymetry_file": sc.bathymetry, "vessel_file": sc.vessel}
+        values = {"metocean_files": met}
+        for name, p in paths.items():
+            if p:
+                values[name] = str(self._real(p))
+                self._offer(self.param[name], values[name])
+        if sc.landings:
+            values["landing"] = float(sc.landings[0]) % 360.0
+        with param.parameterized.discard_events(self):
+            self.param.update(**values)
+
+    def _real(self, p) -> Path:
+        return self.scenario.path(p).resolve()
+
+    def _on_file_choice(self, *events):
+        for event in events:
+            self._file_choice(event)
+
+    def _file_choice(self, event):
+        sc = self.scenario
+        try:
+            if event.name == "landing":
+                if not sc.landings or float(sc.landings[0]) != float(event.new):
+                    sc.landings = [float(event.new), *sc.landings[1:]]
+                return
+            if event.name == "metocean_files":
+                paths = [str(self.folder.resolve(p, what="metocean file")) for p in event.new]
+                if paths and paths != [str(self._real(p)) for p in sc.metocean]:
+                    sc.metocean = paths
+                return
+            if event.new is None:
+                return
+            path = str(self.folder.resolve(event.new, what=event.name.replace("_", " ")))
+            field = event.name.replace("_file", "")
+            if path != str(self._real(getattr(sc, field))):
+                setattr(sc, field, path)
+        except OwmError as exc:
+            self._fail(exc)
+
+    # --- reactions to scenario changes ----------------------------------------------------
+    def _on_inputs(self, *events):
+        names = {e.name for e in events}
+        if names - set(TRIP_PARAMETERS):
+            self._grid_dirty = True
+        self.param.update(stale=True, generation=self.generation + 1)
+
+    def _on_criteria(self, *events):
+        if self._run is not None:
+            self._evaluate()
+
+    def _on_selection(self, *events):
+        self._select(keep_cursor=False)
+
+    # --- run ---------------------------------------------------------------------------------
+    def snapshot(self) -> Scenario:
+        """A validated copy of the scenario that a worker thread may read alone."""
+        return Scenario.from_dict(self.scenario.to_dict(), base_dir=self.scenario.base_dir,
+                                  source=self.scenario.title)
+
+    def _progress(self, fraction: float):
+        value = round(100 * fraction)
+        if value != self.progress:
+            self.progress = value  # from the worker thread: Panel forwards on the next tick
+
+    async def run(self) -> bool:
+        """Simulate the current plan in a worker thread; returns whether results are current.
+
+        A call during a run asks for one more run after it (the latest inputs win).
+        """
+        if self.running:
+            self._rerun = True
+            return False
+        self.param.update(running=True, progress=0, error="")
+        try:
+            while True:
+                self._rerun = False
+                generation = self.generation
+                try:
+                    self.folder.check_scenario(self.scenario, source=self.scenario.title)
+                    snap = self.snapshot()
+                except OwmError as exc:
+                    return self._fail(exc)
+                reuse = None if self._grid_dirty or self._run is None else self._run.grid
+                self._grid_dirty = False  # a grid input changed during the run sets it again
+                out = _RUNS.get(snap, self.folder)
+                if out is None:
+                    self.status = "running…"
+                    try:
+                        out = await asyncio.to_thread(compute, snap, grid=reuse,
+                                                      progress=self._progress)
+                    except OwmError as exc:
+                        self._grid_dirty = self._grid_dirty or reuse is None
+                        return self._fail(exc)
+                    _RUNS.put(snap, self.folder, out)
+                self._accept(out)
+                fresh = generation == self.generation
+                self.stale = not fresh
+                n = out.trips.sizes["trip"]
+                self.status = (f"{n} trips simulated in {out.seconds:.2f} s"
+                               + ("" if reuse is None else " (window grid kept)"))
+                if fresh or not (self._rerun or self.auto_run):
+                    return fresh
+        finally:
+            self.param.update(running=False, progress=100 if not self.error else self.progress)
+
+    def run_cached(self) -> bool:
+        """Take the current plan's results from the shared cache of runs, if a session already
+        computed them (no thread, no physics); returns whether it did."""
+        try:
+            self.folder.check_scenario(self.scenario, source=self.scenario.title)
+            out = _RUNS.get(self.snapshot(), self.folder)
+        except OwmError:
+            return False
+        if out is None:
+            return False
+        self._grid_dirty = False
+        self._accept(out)
+        self.stale = False
+        self.status = f"{out.trips.sizes['trip']} trips (results of an identical plan)"
+        return True
+
+    def _accept(self, out: RunOutput):
+        self._run = out
+        n = out.trips.sizes["trip"]
+        with param.parameterized.discard_events(self):
+            self.selected_trip = min(self.selected_trip, n - 1)
+        self._evaluate()
+
+    def _evaluate(self):
+        """Judge the stored maxima against the current criteria (no physics)."""
+        out = self._run
+        try:
+            criteria = self.scenario.criteria()
+        except OwmError as exc:
+            self._fail(exc)
+            return
+        judged = [windows.apply_criteria(m, criteria) for m in out.maxima]
+        control = out.trips if "member" not in out.trips.dims else out.trips.isel(member=0)
+        # One Dataset construction: assigning variable by variable costs 20× more.
+        data = {k: control.variables[k] for k in control.data_vars}
+        data.update({k: judged[0].variables[k] for k in judged[0].data_vars if k != "departure"})
+        attrs = {k: v for k, v in control.attrs.items() if k != "bow_heave_limit_override"}
+        evaluated = xr.Dataset(data, coords=control.coords, attrs={**attrs,
+                                                                   **criteria.to_attrs()})
+        grid = out.grid
+        if grid is not None and "member" in grid.dims:
+            grid = grid.isel(member=0)
+        comparison = self._compare(criteria, judged)
+        values = {"evaluated": evaluated, "comparison": comparison,
+                  "grid": None if grid is None else live_grid(grid, criteria),
+                  **self._selection(evaluated, comparison)}
+        with self.batch():
+            self.param.update(**values)  # one event: every view redraws once
+
+    def _compare(self, criteria, judged) -> dict:
+        out = self._run
+        result = {"calibration": out.calibration, "current": None, "monthly": None,
+                  "probability": None}
+        tmax = out.trip_maxima
+        known = ~(tmax["unknown_sail_out"] | tmax["unknown_operation"])
+        if bool(known.any()):
+            msi, bow = criteria.msi_sail_out_limit, criteria.bow_heave_limit
+            current = compare.calibrate(tmax, msi_limits=[msi], bow_limits=[bow]).isel(
+                msi_limit=0, bow_heave_limit=0)
+            result["current"] = current
+            result["monthly"] = compare.monthly_rates(
+                tmax, msi_limit=msi, bow_heave_limit=bow,
+                hs_sail_out_limit=float(current["hs_sail_out_limit"]),
+                hs_site_limit=float(current["hs_site_limit"]))
+        if len(judged) > 1:
+            members = xr.concat(judged, dim="member", coords="minimal", compat="override")
+            result["probability"] = compare.probability_of_success(members)
+        return result
+
+    def _select(self, *, keep_cursor=True):
+        values = self._selection(self.evaluated, self.comparison, keep_cursor=keep_cursor)
+        with self.batch():
+            self.param.update(**values)
+
+    def _selection(self, ev, comparison, *, keep_cursor=True) -> dict:
+        """The selected trip (only when the selection or the run changed) and its verdict
+        under the criteria of ``ev``, as parameter values."""
+        out = self._run
+        if ev is None or out is None:
+            return {"trip": None, "verdict": {}, "failure_point": None}
+        i = min(self.selected_trip, ev.sizes["trip"] - 1)
+        values = {}
+        if self._trip_key != (id(out), i):
+            self._trip_key = (id(out), i)
+            control = out.trips if "member" not in out.trips.dims else out.trips.isel(member=0)
+            values["trip"] = control.isel(trip=i)
+            if not keep_cursor:
+                values["cursor_time"] = None
+        one = ev.isel(trip=i)
+        a = ev.attrs
+        verdict = {
+            "departure": one["departure"].values, "feasible": bool(one["feasible"]),
+            "unknown": bool(one["unknown"]), "failure": str(one["failure"].values),
+            "failure_time": one["failure_time"].values,
+            "failure_lon": float(one["failure_lon"]), "failure_lat": float(one["failure_lat"]),
+            "limits": (float(a["msi_sail_out_limit"]), float(a["bow_heave_limit"]),
+                       float(a["msi_sail_in_limit"])),
+            "require_sail_in": bool(a["require_sail_in"]),
+            "why": self._why(ev, comparison, i),
+        }
+        values["verdict"] = verdict
+        point = (verdict["failure_lon"], verdict["failure_lat"]) if verdict["failure"] else None
+        if point != self.failure_point:  # the map redraws its markers only when it moves
+            values["failure_point"] = point
+        return values
+
+    def _fail(self, exc) -> bool:
+        self.param.update(error=str(exc).replace("\n", " "), status="")
+        return False
+
+    # --- route -------------------------------------------------------------------------------
+    def route_table(self) -> pd.DataFrame:
+        """Waypoints Port → Site: ``lon`` [°E], ``lat`` [°N], ``speed_kn`` of the leg starting
+        there [kn] (the last point's speed is not used)."""
+        pts = np.asarray(self.scenario.route_out, dtype=float).reshape(-1, 3)
+        return pd.DataFrame({"lon": pts[:, 0], "lat": pts[:, 1], "speed_kn": pts[:, 2]})
+
+    def set_route(self, points) -> bool:
+        """Replace the waypoints ``[[lon °E, lat °N, speed kn], …]`` if they make a valid route
+        (else keep the route and say why in ``error``). A separate way back keeps its own
+        points but starts at the (possibly moved) site."""
+        try:
+            pts = [[float(x) for x in p] for p in points]
+            for i, p in enumerate(pts):
+                if len(p) != 3 or not all(np.isfinite(p)):
+                    raise ScenarioError(f"route.out point {i} = {p}; expected [lon °E, lat °N, "
+                                        "speed kn] with finite numbers")
+            Route.from_points(pts, name="sail-out")
+            back = [list(p) for p in self.scenario.route_back]
+            if back:
+                back[0][:2] = pts[-1][:2]
+                Route.from_points(back, name="sail-in")
+        except (OwmError, TypeError, ValueError) as exc:
+            return self._fail(exc if isinstance(exc, OwmError) else ScenarioError(
+                f"route.out: {exc}; expected rows of [lon °E, lat °N, speed kn]"))
+        if pts == [list(map(float, p)) for p in self.scenario.route_out]:
+            return True
+        self.error = ""
+        with param.parameterized.batch_call_watchers(self.scenario):
+            self.scenario.route_out = pts
+            if back:
+                self.scenario.route_back = back
+        return True
+
+    def move_waypoints(self, lon, lat) -> bool:
+        """Waypoints moved (or added, removed) on the map: positions change, each point keeps
+        its leg speed; a new point takes the speed of the leg it splits."""
+        old = np.asarray(self.scenario.route_out, dtype=float).reshape(-1, 3)
+        lon, lat = np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
+        speeds = old[np.minimum(np.arange(lon.size), len(old) - 1), 2]
+        if lon.size > len(old):  # a point added at the end: the former last leg's speed
+            speeds[len(old) - 1:] = old[max(len(old) - 2, 0), 2]
+        return self.set_route(np.column_stack([lon, lat, speeds]).tolist())
+
+    # --- selection ---------------------------------------------------------------------------
+    def select_departure(self, departure) -> bool:
+        """Select the trip leaving at ``departure``; returns whether one does."""
+        ev = self.evaluated
+        if ev is None:
+            return False
+        wanted = np.datetime64(pd.Timestamp(departure), "ns")
+        hits = np.nonzero(ev["departure"].values == wanted)[0]
+        if hits.size == 0:
+            hours = ", ".join(f"{h:g}" for h in sorted(self.scenario.departure_hours))
+            self.status = (f"no trip departs at {pd.Timestamp(wanted):%Y-%m-%d %H:%M} UTC "
+                           f"(departure hours {hours})")
+            return False
+        self.selected_trip = int(hits[0])
+        return True
+
+    def select_cell(self, day: int, hour: int) -> bool:
+        """Select the departure of a window-grid cell (row ``day``, column ``hour`` UTC)."""
+        grid = self.grid
+        if grid is None or not 0 <= day < grid.sizes["date"]:
+            return False
+        return self.select_departure(grid["date"].values[day] + np.timedelta64(int(hour), "h"))
+
+    def vessel_at(self, when) -> tuple[float, float] | None:
+        """Position (lon, lat) of the selected trip's vessel at ``when`` (None outside it)."""
+        trip = self.trip
+        if trip is None or when is None:
+            return None
+        at_sea = trip["phase"].values >= 0
+        t = trip["time"].values[at_sea].astype("datetime64[ns]").view(np.int64)
+        x = np.datetime64(pd.Timestamp(when), "ns").view(np.int64)
+        if t.size == 0 or not t[0] <= x <= t[-1]:
+            return None
+        return (float(np.interp(x, t, trip["lon"].values[at_sea])),
+                float(np.interp(x, t, trip["lat"].values[at_sea])))
+
+    # --- words -------------------------------------------------------------------------------
+    def why(self) -> str:
+        """The "why" sentence of the selected trip (:func:`owm_panel.windows.explain`)."""
+        if self.evaluated is None:
+            return "Run the plan to see why a trip is feasible or not."
+        return self._why(self.evaluated, self.comparison,
+                         min(self.selected_trip, self.evaluated.sizes["trip"] - 1))
+
+    @staticmethod
+    def _why(evaluated, comparison, i) -> str:
+        text = windows.explain(evaluated, i)
+        prob = comparison.get("probability")
+        if prob is not None:
+            p = float(prob["probability_of_success"].values[i])
+            text += (f" — ensemble: feasible in {p:.0%} of {int(prob.attrs['n_members'])} "
+                     "members")
+        return text
+
+    def bow_heave_limit_text(self) -> str:
+        """The bow-heave limit the rungs give: ``(rungs − 1) × spacing``."""
+        sc = self.scenario
+        limit = round((sc.rungs - 1) * sc.rung_spacing, 12)
+        return f"Bow-heave limit ({sc.rungs} − 1) × {sc.rung_spacing:.2f} m = {limit:.2f} m"
+
+    def summary(self) -> str:
+        """Counts of feasible, not feasible and unknown departures (one line)."""
+        ev = self.evaluated
+        if ev is None:
+            return "no results yet"
+        feasible = ev["feasible"].values.astype(bool)
+        unknown = ev["unknown"].values.astype(bool)
+        n = feasible.size
+        grid = self.grid
+        cells = ""
+        if grid is not None:
+            ok = (grid["ok_bow_heave_site"] & grid["ok_msi_max_out"]).values
+            cells = f"; window grid: {int(ok.sum())} of {ok.size} hours workable (out + site)"
+        return (f"{int(feasible.sum())} of {n} departures feasible, "
+                f"{int((~feasible & ~unknown).sum())} not feasible, {int(unknown.sum())} "
+                f"unknown{cells}")
+
+    # --- export ------------------------------------------------------------------------------
+    def results(self) -> Results:
+        """The current results: trips judged with the current criteria, the live grid."""
+        if self._run is None or self.evaluated is None:
+            raise ScenarioError("no results yet: run the plan first")
+        sc = self._run.scenario
+        current = Scenario.from_dict(sc.to_dict(), base_dir=sc.base_dir, source=sc.title)
+        current.param.update(**{k: getattr(self.scenario, k) for k in CRITERIA_PARAMETERS})
+        trips = self.evaluated.copy()
+        trips.attrs["scenario"] = current.to_toml()
+        return Results(scenario=current, trips=trips, grid=self.grid)
+
+    def windows_csv(self) -> bytes:
+        """The departures table (:func:`departures_table`) as CSV (UTF-8)."""
+        table = departures_table(self.results().trips)
+        return table.to_csv(index=False, lineterminator="\n").encode("utf-8")
+
+    def grid_csv(self) -> bytes:
+        """The window grid (date × hour, values and ok flags) as CSV (UTF-8)."""
+        grid = self.results().grid
+        if grid is None:
+            raise ScenarioError("no window grid in the results")
+        names = [n for n in grid.data_vars if grid[n].dims == ("date", "hour")]
+        frame = grid[names].to_dataframe().reset_index()
+        frame["date"] = pd.DatetimeIndex(frame["date"]).strftime("%Y-%m-%d")
+        return frame.to_csv(index=False, lineterminator="\n").encode("utf-8")
+
+    def results_netcdf(self) -> bytes:
+        """The current results as the NetCDF file of :meth:`Results.save`."""
+        res = self.results()
+        with tempfile.TemporaryDirectory(prefix="owm_panel_export_") as tmp:
+            path = res.save(Path(tmp) / "results.nc")
+            return path.read_bytes()
+
+    # --- map layers --------------------------------------------------------------------------
+    def bathymetry(self) -> xr.Dataset | None:
+        """The scenario's bathymetry grid (cached per file), None if it cannot be read."""
+        try:
+            p = self.folder.resolve(self.scenario.path(self.scenario.bathymetry),
+                                    what="bathymetry file")
+            return _bathymetry(str(p), p.stat().st_mtime_ns)
+        except (OwmError, OSError):
+            return None
+
+    def coastline(self):
+        """Land polygons of the shipped coastline (see :func:`read_coastline`)."""
+        return read_coastline(COASTLINE)
+
+    @property
+    def last_run(self) -> RunOutput | None:
+        """The output of the last successful run."""
+        return self._run
+

@@ -1,0 +1,579 @@
+"""Thin Panel views of a :class:`~owm_panel.app.state.PlanState`.
+
+Each view is a ``pn.viewable.Viewer`` that lays out widgets made *from* the state's parameters
+(``from_param``; bound to ``obj.param.x``, never to values) and ``hv.DynamicMap`` plots fed by
+:mod:`owm_panel.app.plots`. Views hold no plan logic: a click, a drag or a widget change calls
+one state method or sets one parameter. Panes carry ``css_classes`` (``owm-…``) so that tests and
+stylesheets can find them inside Bokeh's shadow DOM.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import re
+
+import holoviews as hv
+import numpy as np
+import pandas as pd
+import panel as pn
+import param
+
+from .. import windows
+from ..errors import OwmError
+from . import plots
+from .state import MAX_UPLOAD_BYTES, PlanState
+
+__all__ = ["ComparisonView", "Controls", "ExportView", "MapView", "TripView", "WhyView",
+           "WindowsView", "build_report"]
+
+_MSI_NOTE = ("`seed` is the paper's acceleration 0.798·2·√m4 (its eq. 10) and reproduces its "
+             "thresholds; `mean_abs` (√(2/π)·√m4, the mean absolute vertical acceleration) is "
+             "the physical reading of O'Hanlon & McCauley; `rms` is √m4.")
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()[:40] or "plan"
+
+
+def _when(value) -> str:
+    return pd.Timestamp(value).strftime("%a %d %b %Y %H:%M")
+
+
+# --------------------------------------------------------------------------------------------
+# Map
+# --------------------------------------------------------------------------------------------
+class MapView(pn.viewable.Viewer):
+    """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
+    waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        self._shown = None
+        self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
+                                       css_classes=["owm-map"])
+        state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry"])
+
+    def _overlay(self):
+        st = self.state
+        route = [list(p) for p in st.scenario.route_out]
+        self._shown = [(float(p[0]), float(p[1])) for p in route]
+        # Streams hold their source weakly: keep the element and the stream on the view.
+        self._points = plots.waypoints(route)
+        self._draw = hv.streams.PointDraw(source=self._points, add=True, drag=True,
+                                          empty_value=0.0)
+        self._draw.add_subscriber(self._on_draw)
+        legs = hv.DynamicMap(pn.bind(self._legs, st.scenario.param.route_out,
+                                     st.scenario.param.route_back))
+        track = hv.DynamicMap(pn.bind(plots.trip_track, st.param.trip))
+        vessel = hv.DynamicMap(pn.bind(self._vessel, st.param.cursor_time,
+                                       st.param.failure_point))
+        places = hv.DynamicMap(pn.bind(plots.place_markers, st.scenario.param.route_out))
+        bathymetry = st.bathymetry()
+        base = plots.bathymetry_mesh(bathymetry) * plots.land(st.coastline())
+        lon = np.array([p[0] for p in route] or [0.0, 1.0])
+        lat = np.array([p[1] for p in route] or [0.0, 1.0])
+        if bathymetry is not None:
+            lon, lat = bathymetry["longitude"].values, bathymetry["latitude"].values
+        xlim, ylim = (float(lon.min()), float(lon.max())), (float(lat.min()), float(lat.max()))
+        # Equal distances on both axes at the mean latitude, as fixed frame sizes: HoloViews'
+        # data_aspect would search the figure's tools on every update.
+        width = 520
+        height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
+                     / np.cos(np.deg2rad(np.mean(ylim))))
+        return (base * legs * track * places * self._points * vessel).opts(
+            frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
+            active_tools=["point_draw", "wheel_zoom"], title="Route and selected trip "
+            "(drag the white waypoints; a click adds one)", show_legend=False)
+
+    @staticmethod
+    def _legs(route_out, route_back):
+        return plots.route_legs(route_out, back=route_back)
+
+    def _vessel(self, cursor_time, failure_point):
+        return plots.vessel_marker(self.state.vessel_at(cursor_time), failure=failure_point)
+
+    def _on_draw(self, data):
+        if not data or "lon" not in data:
+            return
+        moved = list(zip(map(float, data["lon"]), map(float, data["lat"]), strict=True))
+        if moved == self._shown:
+            return
+        self._shown = moved
+        if not self.state.move_waypoints(data["lon"], data["lat"]):
+            self._pane.object = self._overlay()  # refused: put the points back
+
+    def _on_route(self, *events):
+        now = [(float(p[0]), float(p[1])) for p in self.state.scenario.route_out]
+        if now != self._shown or any(e.name == "bathymetry" for e in events):
+            self._pane.object = self._overlay()
+
+    def __panel__(self):
+        return self._pane
+
+
+# --------------------------------------------------------------------------------------------
+# Window grid (Figure 10)
+# --------------------------------------------------------------------------------------------
+class WindowsView(pn.viewable.Viewer):
+    """The seed's Figure 10: bow heave at the site, max MSI out, max MSI back, per day and
+    departure hour, green within the limits, red above, night shaded; click a cell to select
+    that departure."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        st = state
+        self._days = self._shape()
+        self._pane = pn.pane.HoloViews(self._dmap(), linked_axes=False,
+                                       sizing_mode="stretch_width", css_classes=["owm-grid"])
+        st.param.watch(self._on_grid, ["grid"])
+        summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
+                                   css_classes=["owm-summary"], sizing_mode="stretch_width")
+        legend = pn.pane.Markdown(
+            f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
+            f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
+            f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker at "
+            "night at the site. Click a cell to select the trip departing then.",
+            sizing_mode="stretch_width")
+        self._layout = pn.Column(summary, legend, self._pane, css_classes=["owm-windows"],
+                                 sizing_mode="stretch_width")
+
+    def _shape(self):
+        grid, sc = self.state.grid, self.state.scenario
+        if grid is not None:
+            return grid.sizes["date"], tuple(int(h) for h in grid["hour"].values)
+        return (sc.end - sc.start).days + 1, tuple(int(h) for h in sc.window_hours())
+
+    def _dmap(self):
+        st = self.state
+        height = min(140 + 3 * 24 * self._days[0], 720)
+        content = hv.DynamicMap(pn.bind(self._content, grid=st.param.grid,
+                                        verdict=st.param.verdict, height=height))
+        # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
+        # never redrawn layer carries it (a tap anywhere on the plot reports its x, y).
+        hit = hv.DynamicMap(lambda: hv.Points([], kdims=["x0", "y0"]))
+        tap = hv.streams.Tap(source=hit)
+        tap.add_subscriber(self._on_tap)
+        self._streams = (content, hit, tap)  # streams hold their source weakly
+        # Not framewise: the axes depend only on the grid's shape, and a new shape gets a new
+        # plot (_on_grid); a limit change then recomputes no range.
+        return (content * hit).opts(show_legend=False)
+
+    def _on_grid(self, *events):
+        if self._shape() != self._days:  # size and axes are fixed when a plot is first drawn
+            self._days = self._shape()
+            self._pane.object = self._dmap()
+
+    def _summary(self, evaluated, grid):
+        return self.state.summary()
+
+    @staticmethod
+    def _content(grid, verdict, height):
+        selected = None
+        if grid is not None and verdict:
+            dep = pd.Timestamp(verdict["departure"])
+            day = (dep.normalize() - pd.Timestamp(grid["date"].values[0])).days
+            if 0 <= day < grid.sizes["date"]:
+                selected = (day, dep.hour)
+        return (plots.window_cells(grid, selected=selected, height=height)
+                * plots.window_titles(grid))
+
+    def _on_tap(self, x=None, y=None):
+        if x is None or y is None:
+            return
+        cell = plots.grid_cell(self.state.grid, x, y)
+        if cell is not None:
+            self.state.select_cell(*cell)
+
+    def __panel__(self):
+        return self._layout
+
+
+# --------------------------------------------------------------------------------------------
+# Trip (Figures 8–9)
+# --------------------------------------------------------------------------------------------
+class TripView(pn.viewable.Viewer):
+    """The selected trip's time series, phases shaded, limits drawn, first failure marked;
+    the pointer's time moves the vessel on the map."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        self._cached = (object(), None)  # (trip shown, its panels): nothing shown yet
+        st = state
+        # cache_size=1: axis ranges come from the trip shown, never from earlier ones
+        spans = [hv.DynamicMap(pn.bind(plots.phase_spans, st.param.trip), cache_size=1)
+                 for _ in range(5)]
+        bodies = [hv.DynamicMap(pn.bind(self._body, i, st.param.trip), cache_size=1)
+                  for i in range(5)]
+        marks = [hv.DynamicMap(pn.bind(self._marks, i, st.param.trip, st.param.verdict),
+                               cache_size=1) for i in range(2)]
+        # Limits and failure are their own layers: a limit change redraws them, not the data.
+        self._dmaps = [(spans[i] * bodies[i] * marks[i] if i < 2 else spans[i] * bodies[i])
+                       .opts(**plots.trip_panel_options(i)) for i in range(5)]
+        self._pointers = []
+        for dmap in spans:  # pointer streams reach the browser from single-element maps
+            pointer = hv.streams.PointerX(source=dmap)
+            pointer.add_subscriber(self._on_pointer)
+            self._pointers.append((dmap, pointer))
+        title = pn.pane.Markdown(pn.bind(self._title, st.param.verdict),
+                                 css_classes=["owm-trip-title"], sizing_mode="stretch_width")
+        plot = pn.pane.HoloViews(hv.Layout(self._dmaps).cols(1), sizing_mode="stretch_width",
+                                 linked_axes=False, css_classes=["owm-trip-plot"])
+        self._layout = pn.Column(title, plot, css_classes=["owm-trip"],
+                                 sizing_mode="stretch_width")
+
+    def _body(self, i, trip):
+        if self._cached[0] is not trip:  # build the five panels' data once per trip
+            self._cached = (trip, plots.trip_bodies(trip))
+        return self._cached[1][i]
+
+    @staticmethod
+    def _marks(i, trip, verdict):
+        return plots.trip_marks(trip, verdict)[i]
+
+    @staticmethod
+    def _title(verdict):
+        if not verdict:
+            return "### Trip\nNo results yet."
+        outcome = ("unknown (no data)" if verdict["unknown"] else "feasible"
+                   if verdict["feasible"] else f"not feasible: {verdict['failure']}")
+        return (f"### Trip departing {_when(verdict['departure'])} UTC — {outcome}\n"
+                "Sail-out (cyan), operation at the turbine (yellow), sail-in (pink); limits "
+                "dashed red; the first failure a dotted red line.")
+
+    def _on_pointer(self, x=None):
+        if x is None:
+            return
+        if isinstance(x, int | float | np.integer | np.floating):
+            x = np.datetime64(int(x), "ms")  # a datetime axis reports ms since the epoch
+        self.state.cursor_time = np.datetime64(pd.Timestamp(x), "ns")
+
+    def __panel__(self):
+        return self._layout
+
+
+class WhyView(pn.viewable.Viewer):
+    """Why the selected trip is feasible, not feasible or unknown, in plain words."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        self._pane = pn.pane.Markdown(pn.bind(self._text, state.param.verdict),
+                                      css_classes=["owm-why"], sizing_mode="stretch_width")
+
+    @staticmethod
+    def _text(verdict):
+        why = verdict.get("why", "Run the plan to see why a trip is feasible or not.")
+        return "**Why:** " + html.escape(why)
+
+    def __panel__(self):
+        return self._pane
+
+
+# --------------------------------------------------------------------------------------------
+# Comparison (Figures 11–12)
+# --------------------------------------------------------------------------------------------
+class ComparisonView(pn.viewable.Viewer):
+    """Motion planner vs Hs thresholds: shares per limit pair (Figure 11), the calibrated Hs
+    pair of the current limits, monthly success rates (Figure 12) and, for an ensemble, the
+    probability of success per departure."""
+
+    calibration = param.Parameter(default=None, doc="The 81-pair calibration shown")
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        st = state
+        state.param.watch(self._on_comparison, ["comparison"])
+        bars = hv.DynamicMap(pn.bind(plots.comparison_bars, self.param.calibration))
+        monthly = hv.DynamicMap(pn.bind(lambda c: plots.monthly_bars(c.get("monthly")),
+                                        st.param.comparison))
+        prob = hv.DynamicMap(pn.bind(lambda c: plots.probability_plot(c.get("probability")),
+                                     st.param.comparison))
+        self._layout = pn.Column(
+            pn.pane.Markdown(pn.bind(self._text, st.param.comparison),
+                             css_classes=["owm-calibration"], sizing_mode="stretch_width"),
+            pn.pane.HoloViews(bars, linked_axes=False, sizing_mode="stretch_width",
+                              css_classes=["owm-figure11"]),
+            pn.pane.HoloViews(monthly, linked_axes=False, sizing_mode="stretch_width",
+                              css_classes=["owm-figure12"]),
+            pn.pane.HoloViews(prob, linked_axes=False, sizing_mode="stretch_width",
+                              css_classes=["owm-probability"],
+                              visible=pn.bind(lambda c: c.get("probability") is not None,
+                                              st.param.comparison)),
+            css_classes=["owm-comparison"], sizing_mode="stretch_width")
+        self._on_comparison()
+
+    def _on_comparison(self, *events):
+        calibration = self.state.comparison.get("calibration")
+        if calibration is not self.calibration:  # the 81 pairs change only with a run
+            self.calibration = calibration
+
+    def _text(self, comparison):
+        cur = comparison.get("current")
+        if cur is None:
+            return "### Comparison with Hs thresholds\nNo trip with known states yet."
+        msi, bow = float(cur["msi_limit"]), float(cur["bow_heave_limit"])
+        share = {k: 100 * float(cur[k]) for k in ("true_positive", "true_negative",
+                                                  "false_positive", "false_negative")}
+        return (
+            "### Comparison with Hs thresholds\n"
+            f"For MSI ≤ {msi:g} % and bow heave ≤ {bow:.2f} m the Hs planner with the same "
+            f"success rate is **Hs sail-out ≤ {float(cur['hs_sail_out_limit']):.2f} m, Hs at the "
+            f"site ≤ {float(cur['hs_site_limit']):.2f} m** (success rates "
+            f"{100 * float(cur['success_rate_motion']):.0f} % vs "
+            f"{100 * float(cur['success_rate_hs']):.0f} % of {int(cur.attrs['n_known'])} known "
+            f"trips). They agree on {share['true_positive']:.0f} % go and "
+            f"{share['true_negative']:.0f} % no-go; Hs says go where motions say no on "
+            f"{share['false_positive']:.0f} % (a wasted trip) and no where motions say go on "
+            f"{share['false_negative']:.0f} % (a lost day).")
+
+    def __panel__(self):
+        return self._layout
+
+
+# --------------------------------------------------------------------------------------------
+# Controls and export
+# --------------------------------------------------------------------------------------------
+class Controls(pn.viewable.Viewer):
+    """Grouped, parameter-driven controls of the plan, with units and bounds."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        st, sc = state, state.scenario
+        w = pn.widgets
+
+        upload = w.FileInput(accept=".toml", multiple=False, css_classes=["owm-upload"],
+                             description=f"A scenario TOML file (≤ {MAX_UPLOAD_BYTES // 1024} "
+                                         "kB); its relative paths resolve in the data folder")
+        upload.param.watch(self._on_upload, ["value"])
+        self._upload = upload
+        data = pn.Card(
+            w.Select.from_param(st.param.scenario_file, css_classes=["owm-scenario"]),
+            pn.pane.Markdown("Or open a scenario file:", margin=(0, 10)), upload,
+            w.MultiSelect.from_param(st.param.metocean_files, size=3),
+            w.Select.from_param(st.param.bathymetry_file),
+            w.Select.from_param(st.param.vessel_file),
+            w.IntInput.from_param(sc.param.ensemble_members, name="Ensemble members "
+                                  "(synthetic; 0 = deterministic)"),
+            title="Data", collapsed=False)
+
+        self._table = w.Tabulator(st.route_table(), show_index=False, layout="fit_columns",
+                                  titles={"lon": "Lon [°E]", "lat": "Lat [°N]",
+                                          "speed_kn": "Leg speed [kn]"},
+                                  editors={"lon": {"type": "number", "step": 0.001},
+                                           "lat": {"type": "number", "step": 0.001},
+                                           "speed_kn": {"type": "number", "min": 0.5,
+                                                        "max": 40, "step": 0.5}},
+                                  css_classes=["owm-route-table"], sizing_mode="stretch_width")
+        self._table.param.watch(self._on_table, ["value"])
+        sc.param.watch(self._on_route, ["route_out"])
+        route = pn.Card(
+            pn.pane.Markdown("Waypoints Port → Site; the speed is that of the leg starting at "
+                             "the point. Edit here or drag the points on the map.",
+                             margin=(0, 10)),
+            self._table,
+            w.FloatInput.from_param(sc.param.back_speed_kn, name="Speed back on the same track "
+                                    "[kn]", step=0.5),
+            title="Route and speeds")
+
+        schedule = pn.Card(
+            w.DatePicker.from_param(sc.param.start, name="First day [UTC]"),
+            w.DatePicker.from_param(sc.param.end, name="Last day [UTC]"),
+            self._hours_widget(),
+            w.FloatInput.from_param(sc.param.operation_hours, name="Work at the turbine [h]",
+                                    step=0.5, css_classes=["owm-operation-hours"]),
+            w.FloatInput.from_param(sc.param.max_time_at_sea_hours,
+                                    name="Longest time at sea [h]", step=0.5),
+            w.FloatInput.from_param(sc.param.time_step_s, name="Time step [s]", step=30),
+            title="Schedule")
+
+        ladder = pn.Card(
+            w.FloatInput.from_param(st.param.landing, css_classes=["owm-landing"]),
+            w.FloatInput.from_param(sc.param.rung_spacing, name="Rung spacing [m]", step=0.01,
+                                    css_classes=["owm-rung-spacing"]),
+            w.IntInput.from_param(sc.param.rungs, name="Rungs the bow may cover",
+                                  css_classes=["owm-rungs"]),
+            pn.pane.Markdown(pn.bind(lambda *_: f"**{st.bow_heave_limit_text()}**",
+                                     sc.param.rungs, sc.param.rung_spacing),
+                             css_classes=["owm-bow-limit"]),
+            title="Boat landing and ladder")
+
+        comfort = pn.Card(
+            w.FloatInput.from_param(sc.param.msi_sail_out_limit, name="MSI limit sail-out [%]",
+                                    step=1, css_classes=["owm-msi-out"]),
+            w.FloatInput.from_param(sc.param.msi_sail_in_limit, name="MSI limit sail-in [%]",
+                                    step=1, css_classes=["owm-msi-in"]),
+            w.Checkbox.from_param(sc.param.require_sail_in, name="The sail-in limit counts"),
+            w.Select.from_param(sc.param.msi_measure, name="MSI acceleration measure"),
+            pn.pane.Markdown(_MSI_NOTE, styles={"font-size": "0.85em"}),
+            w.Select.from_param(sc.param.msi_point, name="MSI evaluated at"),
+            title="Seasickness (MSI)")
+
+        engine = pn.Card(
+            w.Select.from_param(sc.param.engine, name="Response engine"),
+            w.FloatInput.from_param(sc.param.gamma, name="JONSWAP γ", step=0.1),
+            title="Engine", collapsed=True)
+
+        self._button = w.Button(name="Run", button_type="primary", disabled=st.param.running,
+                                css_classes=["owm-run"])
+        self._button.on_click(self._on_run)
+        run = pn.Column(
+            pn.Row(self._button, w.Checkbox.from_param(st.param.auto_run)),
+            w.Progress(value=st.param.progress, max=100, active=st.param.running,
+                       sizing_mode="stretch_width", css_classes=["owm-progress"]),
+            pn.pane.Markdown(pn.bind(self._status, st.param.status, st.param.stale,
+                                     st.param.running), css_classes=["owm-status"]),
+            pn.pane.Alert(st.param.error, alert_type="danger", css_classes=["owm-error"],
+                          visible=pn.bind(bool, st.param.error), sizing_mode="stretch_width"),
+            sizing_mode="stretch_width")
+        self._layout = pn.Column(run, data, route, schedule, ladder, comfort, engine,
+                                 sizing_mode="stretch_width")
+
+    def _hours_widget(self):
+        sc = self.state.scenario
+        widget = pn.widgets.MultiChoice(name="Departure hours [h UTC]",
+                                        options=list(range(24)),
+                                        value=sorted(int(h) for h in sc.departure_hours),
+                                        css_classes=["owm-departures"])
+
+        def push(event):
+            hours = sorted(int(h) for h in event.new)
+            if hours and hours != sorted(int(h) for h in sc.departure_hours):
+                sc.departure_hours = hours
+
+        def pull(*events):
+            value = sorted(int(h) for h in sc.departure_hours)
+            if value != widget.value:
+                widget.value = value
+
+        widget.param.watch(push, ["value"])
+        sc.param.watch(pull, ["departure_hours"])
+        return widget
+
+    @staticmethod
+    def _status(status, stale, running):
+        if running:
+            return f"⏳ {status}"
+        note = " — **inputs changed: press Run**" if stale else ""
+        return f"{status}{note}"
+
+    async def _on_run(self, event):
+        await self.state.run()
+
+    def _on_upload(self, event):
+        if event.new is not None:
+            self.state.load_upload(self._upload.filename, event.new)
+
+    def _on_table(self, event):
+        frame = event.new
+        if frame is None or frame.empty:
+            return
+        self.state.set_route(frame[["lon", "lat", "speed_kn"]].to_numpy().tolist())
+
+    def _on_route(self, *events):
+        frame = self.state.route_table()
+        if not frame.equals(self._table.value.reset_index(drop=True)):
+            self._table.value = frame
+
+    def __panel__(self):
+        return self._layout
+
+
+class ExportView(pn.viewable.Viewer):
+    """Downloads: departures table (CSV), window grid (CSV), results (NetCDF), HTML report."""
+
+    def __init__(self, state: PlanState, **params):
+        super().__init__(**params)
+        self.state = state
+        name = pn.bind(lambda *_: _slug(state.scenario.title), state.param.evaluated)
+
+        def button(label, fn, suffix, css):
+            return pn.widgets.FileDownload(
+                callback=self._guard(fn), filename=pn.bind(lambda n: f"{n}{suffix}", name),
+                label=label, button_type="default", css_classes=[css],
+                sizing_mode="stretch_width")
+
+        self._layout = pn.Card(
+            button("Departures table (CSV)", state.windows_csv, "_windows.csv", "owm-csv"),
+            button("Window grid (CSV)", state.grid_csv, "_grid.csv", "owm-grid-csv"),
+            button("Results (NetCDF)", state.results_netcdf, "_results.nc", "owm-netcdf"),
+            button("One-page report (HTML)", lambda: build_report(state).encode("utf-8"),
+                   "_report.html", "owm-report"),
+            title="Export", sizing_mode="stretch_width")
+
+    def _guard(self, fn):
+        def callback():
+            try:
+                return io.BytesIO(fn())
+            except OwmError as exc:
+                self.state.error = str(exc)
+                return io.BytesIO(b"")
+
+        return callback
+
+    def __panel__(self):
+        return self._layout
+
+
+def build_report(state: PlanState) -> str:
+    """A one-page HTML report of the plan that opens offline (Bokeh JS inlined).
+
+    The page holds the inputs, the daily table, the three window grids, the selected trip's
+    time series with its "why" sentence and the comparison with Hs thresholds.
+    """
+    from bokeh.embed import file_html
+    from bokeh.layouts import column
+    from bokeh.models import Div
+    from bokeh.resources import INLINE
+
+    res = state.results()
+    sc, trips = res.scenario, res.trips
+    table = windows.daily_table(trips)
+    i = min(state.selected_trip, trips.sizes["trip"] - 1)
+    out, back = sc.routes()
+    crit = sc.criteria()
+    intro = (
+        f"<h1>{html.escape(sc.title)}</h1>"
+        f"<p>{html.escape(state.summary())}.</p>"
+        "<table border='1' cellpadding='4' style='border-collapse:collapse'>"
+        f"<tr><th>Period</th><td>{sc.start} – {sc.end}, departures "
+        f"{', '.join(f'{h:g}' for h in sorted(sc.departure_hours))} h UTC</td></tr>"
+        f"<tr><th>Route</th><td>{out.length / 1000:.1f} km out in "
+        f"{out.duration / 3600:.2f} h, {back.length / 1000:.1f} km back in "
+        f"{back.duration / 3600:.2f} h; work {sc.operation_hours:g} h</td></tr>"
+        f"<tr><th>Criteria</th><td>MSI ≤ {crit.msi_sail_out_limit:g} % out, ≤ "
+        f"{crit.msi_sail_in_limit:g} % back{'' if crit.require_sail_in else ' (not required)'}"
+        f"; bow heave ≤ {crit.bow_heave_limit:.2f} m ({crit.rungs} rungs × "
+        f"{crit.rung_spacing:.2f} m spacing)</td></tr>"
+        f"<tr><th>Engine</th><td>{sc.engine}, MSI measure {sc.msi_measure} at the "
+        f"{sc.msi_point}, γ = {sc.gamma:g}, step {sc.time_step_s:g} s</td></tr></table>"
+        "<h2>Feasible departures per day</h2>" + table.to_html(border=1)
+        + f"<h2>Selected trip: {_when(trips['departure'].values[i])} UTC</h2><p>"
+        + html.escape(windows.explain(trips, i)) + "</p>")
+    figures = [hv.render(plots.window_grid_plot(res.grid).opts(responsive=False, width=900))
+               ] if res.grid is not None else []
+    trip = trips.isel(trip=i)
+    panels = plots.trip_panels(trip)
+    for k, marks in enumerate(plots.trip_marks(trip, state.verdict)):
+        panels[k] = (panels[k] * marks).opts(**plots.trip_panel_options(k))
+    figures += [hv.render(p.opts(responsive=False, width=900)) for p in panels]
+    cmp = state.comparison
+    if cmp.get("calibration") is not None:
+        figures.append(hv.render(plots.comparison_bars(cmp["calibration"]).opts(
+            responsive=False, width=900)))
+    if cmp.get("monthly") is not None:
+        figures.append(hv.render(plots.monthly_bars(cmp["monthly"]).opts(responsive=False,
+                                                                         width=900)))
+    note = Div(text="<p><small>owm_panel report; times UTC. Synthetic sample data are labelled "
+                    "as such in their files.</small></p>", width=900)
+    page = column(Div(text=intro, width=900), *figures, note)
+    text = file_html(page, resources=INLINE, title=f"owm_panel report: {sc.title}")
+    # Everything is inlined: drop any stylesheet or script the page would fetch (a CDN link, or
+    # a script of the app's static route that a file opened offline cannot reach).
+    text = re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", text)
+    return re.sub(r"<script[^>]+src=\"[^\"]*\"[^>]*>\s*</script>", "", text)

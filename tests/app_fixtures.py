@@ -1,0 +1,193 @@
+"""Shared pieces of the served-app and browser tests (import the fixtures you use).
+
+- Debian's chromium at /usr/bin/chromium, driven by pytest-playwright; a missing browser fails
+  the tests (never skips them).
+- :func:`start_server` runs a real ``owm-panel serve --no-show`` (or ``panel serve``) on a free
+  loopback port in a subprocess and returns its address and process.
+- :func:`watch_offline` routes a browser context so that every request off the machine is
+  aborted and recorded; the tests fail if one was attempted.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+PROJECT = Path(__file__).resolve().parents[1]
+CHROMIUM = Path("/usr/bin/chromium")
+LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", "--no-first-run"]
+LOOPBACK = re.compile(r"^(?:https?|wss?)://(?:127\.0\.0\.1|localhost|\[::1\])(?::\d+)?(?:/|$)")
+#: Where screenshots and measured figures go (gitignored).
+ARTIFACTS = PROJECT / "test-artifacts"
+
+
+def require_chromium() -> Path:
+    if not CHROMIUM.is_file():
+        raise FileNotFoundError(
+            f"{CHROMIUM} is missing: install Debian's chromium (apt-get install -y chromium); "
+            "the browser tests fail rather than skip without it")
+    return CHROMIUM
+
+
+@pytest.fixture(scope="session")
+def browser_type_launch_args(browser_type_launch_args):
+    """pytest-playwright's launch options, pointed at Debian's chromium."""
+    return {**browser_type_launch_args, "executable_path": str(require_chromium()),
+            "args": LAUNCH_ARGS}
+
+
+@pytest.fixture(autouse=True)
+def _panel_state():
+    """Leave no Panel server, cache or session state behind (app.md)."""
+    yield
+    if "panel" in sys.modules:
+        import panel as pn
+
+        pn.state.kill_all_servers()
+        pn.state.clear_caches()
+        pn.state.reset()
+
+
+@dataclass
+class AppServer:
+    """A served app in a subprocess."""
+
+    url: str
+    process: subprocess.Popen
+    log: Path
+    output: list = field(default_factory=list)
+
+    def rss_mb(self) -> float:
+        """Resident memory of the server process. [MB]"""
+        with open(f"/proc/{self.process.pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+        raise RuntimeError("no VmRSS line")
+
+    def stop(self):
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(tmp_path: Path, *, how="owm-panel", args=(), timeout=90.0) -> AppServer:
+    """Start the app on a free loopback port and wait until it answers HTTP."""
+    log = tmp_path / f"server-{how}.log"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    bin_dir = Path(sys.executable).parent
+    if how == "owm-panel":
+        cmd = [str(bin_dir / "owm-panel"), "serve", "--no-show", "--port", "0", *args]
+        port = None
+    else:
+        port = _free_port()
+        cmd = [str(bin_dir / "panel"), "serve", str(PROJECT / "owm_panel" / "app" / "main.py"),
+               "--address", "127.0.0.1", "--port", str(port),
+               "--allow-websocket-origin", f"127.0.0.1:{port}", *args]
+    out = open(log, "w", encoding="utf-8")  # stays open: the process writes to it
+    proc = subprocess.Popen(cmd, cwd=PROJECT, stdout=out, stderr=subprocess.STDOUT, env=env)
+    deadline = time.monotonic() + timeout
+    url = None
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"server exited with {proc.returncode}: {log.read_text()}")
+        text = log.read_text(encoding="utf-8")
+        if how == "owm-panel":
+            m = re.search(r"owm_panel app at (http://127\.0\.0\.1:\d+/)", text)
+            url = m.group(1) if m else None
+        else:
+            url = f"http://127.0.0.1:{port}/main" if "Bokeh app running" in text else None
+        if url:
+            try:
+                with urllib.request.urlopen(url, timeout=timeout) as r:
+                    if r.status == 200:
+                        return AppServer(url=url, process=proc, log=log)
+            except OSError:
+                pass
+        time.sleep(0.3)
+    proc.kill()
+    raise TimeoutError(f"server did not answer within {timeout} s: {log.read_text()}")
+
+
+def watch_offline(context) -> list:
+    """Abort every request of ``context`` that leaves the machine; return the list of them."""
+    blocked = []
+
+    def route(r):
+        url = r.request.url
+        if LOOPBACK.match(url) or url.startswith(("data:", "blob:", "about:", "file:")):
+            r.continue_()
+        else:
+            blocked.append(url)
+            r.abort()
+
+    context.route("**/*", route)
+    return blocked
+
+
+BOKEH_JS = r"""
+(() => {
+  const all = () => [...Bokeh.documents[0].all_models];
+  function* walk(v) { yield v; if (v.children) { for (const c of v.children()) yield* walk(c); } }
+  const viewOf = (model) => {
+    for (const root of Bokeh.index.roots) {
+      for (const v of walk(root)) { if (v.model === model) return v; }
+    }
+    return null;
+  };
+  const source = (test) => all().find(m => m.type == 'ColumnDataSource' && test(m.data));
+  const figureOf = (src) => all().find(m => m.type == 'Figure' &&
+      m.renderers.some(r => r.data_source === src));
+  // Page coordinates of data point (x, y) of the figure that draws `src`.
+  const pixel = (src, x, y) => {
+    const v = viewOf(figureOf(src));
+    const rect = v.canvas_view.el.getBoundingClientRect();
+    return [rect.left + v.frame.x_scale.compute(x), rect.top + v.frame.y_scale.compute(y)];
+  };
+  // An element by CSS selector through every open shadow root (Bokeh renders in them).
+  const deep = (root, css) => {
+    const hit = root.querySelector(css);
+    if (hit) return hit;
+    for (const el of root.querySelectorAll('*')) {
+      if (el.shadowRoot) { const r = deep(el.shadowRoot, css); if (r) return r; }
+    }
+    return null;
+  };
+  const text = (css) => {  // the visible text, without the shadow root's <style> elements
+    const e = deep(document, css);
+    if (!e) return null;
+    const nodes = [...(e.shadowRoot || e).childNodes].filter(n => n.nodeName !== 'STYLE');
+    return nodes.map(n => n.textContent).join(' ').replace(/\s+/g, ' ').trim();
+  };
+  window.owm = {
+    all, source, pixel, text,
+    grid: () => source(d => 'colour' in d && 'block' in d),
+    waypoints: () => all().find(m => m.type == 'PointDrawTool').renderers[0].data_source,
+    legs: () => source(d => 'lon1' in d && 'speed_kn' in d),
+    track: () => source(d => 'lon1' in d && 'msi' in d),
+    marks: () => source(d => 'what' in d),
+    column: (src, name) => Array.from(src.data[name]).map(String).join('|'),
+  };
+  return true;
+})()
+"""

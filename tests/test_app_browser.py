@@ -1,0 +1,284 @@
+"""The app in real headless Chromium (Debian's package, through Playwright), fully offline.
+
+One server and one page serve the whole module (a page takes seconds to build on a 2-core
+machine); the tests run in file order, each on the state the previous one left, and each fails
+if the page asked for anything off the machine (``offline_page``). Expected values come from a
+run of the same scenario in this process, not from the app. Screenshots of every view and the
+measured latencies go to ``test-artifacts/``.
+"""
+
+import csv
+import io
+import os
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from app_fixtures import (  # noqa: F401  (fixtures)
+    ARTIFACTS,
+    BOKEH_JS,
+    _panel_state,
+    browser_type_launch_args,
+    start_server,
+    watch_offline,
+)
+
+from owm_panel import windows
+from owm_panel.app.state import DEFAULT_SCENARIO
+from owm_panel.scenario import Scenario
+from owm_panel.windows import Criteria
+
+pytestmark = pytest.mark.browser
+TIMEOUT = 90_000  # [ms] a loaded CI machine builds a page slowly
+
+
+def phase_max(trips, name, code):
+    inside = trips["phase"].values == code
+    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The default plan run in this process."""
+    return Scenario.from_toml(DEFAULT_SCENARIO).run()
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory, browser):
+    server = start_server(tmp_path_factory.mktemp("browser"))
+    context = browser.new_context(viewport={"width": 1600, "height": 1100},
+                                  accept_downloads=True)
+    blocked = watch_offline(context)
+    page = context.new_page()
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.set_default_timeout(TIMEOUT)
+    page.goto(server.url)
+    page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+    page.evaluate(BOKEH_JS)
+    ARTIFACTS.mkdir(exist_ok=True)
+    try:
+        yield {"page": page, "blocked": blocked, "errors": errors, "server": server,
+               "timings": {}}
+    finally:
+        context.close()
+        server.stop()
+
+
+@pytest.fixture
+def offline_page(app):
+    """The module's page; the test fails if it requested anything off the machine."""
+    before = len(app["blocked"])
+    yield app["page"]
+    assert app["blocked"][before:] == [], "the page asked for resources off the machine"
+    assert app["errors"] == []
+
+
+def text(page, css):
+    return page.locator(f"{css} p").first.inner_text()
+
+
+def column(page, source, name):
+    return page.evaluate(f"owm.column(owm.{source}(), {name!r})")
+
+
+def wait_change(page, expression, old, *, timeout=TIMEOUT):
+    """Wait until a JS expression's value differs from ``old``; return the new value."""
+    page.wait_for_function(f"old => ({expression}) !== old", arg=old, timeout=timeout,
+                           polling="raf")
+    return page.evaluate(f"() => {expression}")
+
+
+def shot(page, css, name):
+    page.locator(css).first.screenshot(path=str(ARTIFACTS / f"app_{name}.png"))
+
+
+def test_app_opens_offline_on_the_forecast(offline_page, reference):
+    page = offline_page
+    trips = reference.trips
+    feasible = ((phase_max(trips, "msi", 0) <= 25) & (phase_max(trips, "bow_heave", 1) <= 0.6)
+                & (phase_max(trips, "msi", 2) <= 50))
+    assert f"{int(feasible.sum())} of {feasible.size} departures feasible" in text(
+        page, ".owm-summary")
+    assert page.locator(".owm-scenario select").input_value().endswith(
+        "horns_rev3_forecast.toml")
+    assert len(column(page, "grid", "colour").split("|")) == 3 * reference.grid["hour"].size * (
+        reference.grid["date"].size)
+    page.screenshot(path=str(ARTIFACTS / "app_page.png"), full_page=True)
+    for css, name in ((".owm-map", "map"), (".owm-windows", "windows"), (".owm-trip", "trip"),
+                      (".owm-why", "why")):
+        shot(page, css, name)
+
+
+def test_limit_change_redraws_the_window_grid(offline_page, reference, app):
+    page = offline_page
+    colours = column(page, "grid", "colour")
+    before_png = page.locator(".owm-grid").screenshot()
+    box = page.locator(".owm-msi-out input")
+    box.fill("12")
+    start = time.perf_counter()
+    box.press("Enter")
+    new = wait_change(page, "owm.column(owm.grid(), 'colour')", colours)
+    latency = time.perf_counter() - start
+    trips, grid = reference.trips, reference.grid
+    feasible = ((phase_max(trips, "msi", 0) <= 12) & (phase_max(trips, "bow_heave", 1) <= 0.6)
+                & (phase_max(trips, "msi", 2) <= 50))
+    page.locator(".owm-summary p",
+                 has_text=f"{int(feasible.sum())} of {feasible.size} departures feasible"
+                 ).wait_for()
+    # the MSI-out block: every cell above 12 % is now red (or dark red at night)
+    statuses = column(page, "grid", "status").split("|")
+    blocks = column(page, "grid", "block").split("|")
+    red_out = sum(b.startswith("Max MSI Port") and s.startswith("exceeded")
+                  for b, s in zip(blocks, statuses, strict=True))
+    assert red_out == int((grid["msi_max_out"].values > 12).sum())
+    assert new != colours and page.locator(".owm-grid").screenshot() != before_png
+    # more samples of the same latency (the first change of a session also warms caches)
+    samples = []
+    for value in ("16", "12", "16", "12", "16", "12"):
+        old = column(page, "grid", "colour")
+        box.fill(value)
+        start = time.perf_counter()
+        box.press("Enter")
+        wait_change(page, "owm.column(owm.grid(), 'colour')", old)
+        samples.append(time.perf_counter() - start)
+    app["timings"]["threshold"] = (latency, float(np.median(samples)), max(samples))
+    # rungs: the bow-heave limit follows (5 − 1) × 0.20 m
+    rungs = page.locator(".owm-rungs input")
+    rungs.fill("5")
+    rungs.press("Enter")
+    page.locator(".owm-bow-limit p", has_text="(5 − 1) × 0.20 m = 0.80 m").wait_for()
+    shot(page, ".owm-windows", "windows_after_limit")
+
+
+def test_click_a_departure_selects_the_trip_everywhere(offline_page, reference):
+    page = offline_page
+    grid = reference.grid
+    n = grid.sizes["date"]
+    # 19 Nov 11:00 in the MSI-out block (the seed's Figure 9 trip)
+    day, hour = 1, 11
+    y = (2 - 1) * (n + 1) + n - 1 - day + 0.5
+    page.locator(".owm-grid").scroll_into_view_if_needed()
+    x, py = page.evaluate(f"owm.pixel(owm.grid(), {hour}, {y})")
+    track = column(page, "track", "msi")
+    page.mouse.click(x, py)
+    page.locator(".owm-trip-title h3", has_text="Mon 19 Nov 2018 11:00").wait_for()
+    shown = np.array(wait_change(page, "owm.column(owm.track(), 'msi')", track).split("|"),
+                     dtype=float)
+    # the map's track is that trip's transit steps, coloured by their MSI
+    i = int(np.nonzero(reference.trips["departure"].values
+                       == np.datetime64("2018-11-19T11:00"))[0][0])
+    one = reference.trips.isel(trip=i)
+    phase = one["phase"].values[one["phase"].values >= 0]
+    msi = one["msi"].values[one["phase"].values >= 0]
+    moving = phase != 1
+    np.testing.assert_allclose(shown, msi[:-1][moving[:-1] & moving[1:]], rtol=1e-9)
+    # the why sentence is windows.explain of that trip under the limits set so far
+    criteria = Criteria(msi_sail_out_limit=12.0, rungs=5)
+    expected = windows.explain(windows.evaluate_trips(reference.trips, criteria), i)
+    page.locator(".owm-why p", has_text=expected).wait_for()
+    # the pointer over the trip plot puts the vessel on the map at that time
+    plot = page.locator(".owm-trip-plot")
+    plot.scroll_into_view_if_needed()
+    box = plot.bounding_box()
+    for share in (0.3, 0.4, 0.5):  # a few pointer moves over the first panel
+        page.mouse.move(box["x"] + box["width"] * share, box["y"] + 120, steps=3)
+    page.wait_for_function("() => Array.from(owm.marks().data.what).includes('vessel')",
+                           polling="raf")
+    shot(page, ".owm-trip", "trip_selected")
+    shot(page, ".owm-map", "map_selected")
+
+
+def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
+    page = offline_page
+    lon = [float(v) for v in column(page, "waypoints", "lon").split("|")]
+    lat = [float(v) for v in column(page, "waypoints", "lat").split("|")]
+    legs = column(page, "legs", "lon1")
+    why = page.evaluate("owm.text('.owm-why')")
+    status = text(page, ".owm-status")
+    page.locator(".owm-map").scroll_into_view_if_needed()
+    x0, y0 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4]}, {lat[4]})")
+    x1, y1 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4] - 0.04}, {lat[4] - 0.015})")
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x0 + (x1 - x0) * k / 10, y0 + (y1 - y0) * k / 10)
+    start = time.perf_counter()
+    page.mouse.up()
+    wait_change(page, "owm.column(owm.legs(), 'lon1')", legs)  # the route is redrawn
+    # the re-run's results reach the page: the selected trip's "why" changes
+    wait_change(page, "owm.text('.owm-why')", why)
+    latency = time.perf_counter() - start
+    page.locator(".owm-status p", has_text="trips simulated").wait_for()
+    assert text(page, ".owm-status") != status
+    moved = [float(v) for v in column(page, "waypoints", "lon").split("|")]
+    assert moved[4] == pytest.approx(lon[4] - 0.04, abs=0.01)
+    cells = page.locator(".owm-route-table .tabulator-cell[tabulator-field='lon']")
+    assert float(cells.nth(4).inner_text()) == pytest.approx(moved[4], abs=1e-3)
+    app["timings"]["route"] = latency
+    shot(page, ".owm-map", "map_after_drag")
+
+
+def test_download_the_windows_csv(offline_page):
+    page = offline_page
+    summary = text(page, ".owm-summary")
+    with page.expect_download() as info:
+        page.locator(".owm-csv button").click()
+    path = info.value.path()
+    rows = list(csv.DictReader(io.StringIO(open(path, encoding="utf-8").read())))
+    assert info.value.suggested_filename.endswith("_windows.csv")
+    assert len(rows) == 35
+    feasible = sum(r["verdict"] == "feasible" for r in rows)
+    assert summary.startswith(f"{feasible} of 35 departures feasible")
+    assert all(pd.Timestamp(r["departure [UTC]"]).hour in range(6, 13) for r in rows)
+
+
+def test_html_report_opens_offline(offline_page, app, tmp_path):
+    page = offline_page
+    with page.expect_download() as info:
+        page.locator(".owm-report button").click()
+    assert info.value.suggested_filename.endswith("_report.html")
+    path = tmp_path / info.value.suggested_filename  # with its suffix: opened as HTML
+    info.value.save_as(path)
+    html = open(path, encoding="utf-8").read()
+    assert "<title>owm_panel report: Horns Rev 3" in html
+    report = page.context.new_page()  # the same offline routing
+    before = len(app["blocked"])
+    report.goto(f"file://{path}")
+    report.wait_for_function("() => window.Bokeh !== undefined && Bokeh.documents.length > 0")
+    report.get_by_text("Feasible departures per day").wait_for()
+    report.get_by_text("Selected trip:").wait_for()
+    figures = report.evaluate("() => Bokeh.documents[0].roots()[0].children.length")
+    assert figures >= 8  # intro, window grid, five trip panels, comparison, note
+    report.screenshot(path=str(ARTIFACTS / "app_report.png"), full_page=True)
+    report.close()
+    assert app["blocked"][before:] == []
+
+
+def test_malformed_upload_is_shown_and_the_session_keeps_working(offline_page, tmp_path):
+    page = offline_page
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[data\nmetocean = 1\n", encoding="utf-8")
+    page.locator(".owm-upload input[type=file]").set_input_files(str(bad))
+    page.locator(".owm-error", has_text="not valid TOML").wait_for()
+    colours = column(page, "grid", "colour")
+    box = page.locator(".owm-msi-out input")
+    box.fill("30")
+    box.press("Enter")
+    wait_change(page, "owm.column(owm.grid(), 'colour')", colours)
+
+
+def test_comparison_view_and_latencies(offline_page, app):
+    page = offline_page
+    page.locator(".owm-tabs .bk-tab", has_text="Comparison").click()
+    page.locator(".owm-calibration p", has_text="Hs sail-out").wait_for()
+    shot(page, ".owm-comparison", "comparison")
+    first, median, worst = app["timings"]["threshold"]
+    line = (f"latency on the forecast (Playwright, from Enter or mouse-up until the new data "
+            f"are in the page): threshold change {1000 * median:.0f} ms median of 6 "
+            f"(max {1000 * worst:.0f} ms; first change of the session {1000 * first:.0f} ms); "
+            f"route change (drag, re-run, redraw) {1000 * app['timings']['route']:.0f} ms; "
+            f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
+    print(line)

@@ -1,0 +1,321 @@
+"""The app's session model without a browser: criteria, runs, selection, files and uploads.
+
+The plan is the shipped Horns Rev 3 forecast (metocean and bathymetry read from sample_data/ by
+absolute path) with the analytic test vessel written into a temporary data folder, so that the
+expected values below are recomputed here from the trips' own steps, independently of
+``windows.apply_criteria``.
+"""
+
+import asyncio
+import concurrent.futures
+import io
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from pyproj import Geod
+from rao_fixtures import analytic_rao
+
+from owm_panel import vessel
+from owm_panel.app.state import (
+    DEFAULT_SCENARIO,
+    MAX_UPLOAD_BYTES,
+    SAMPLE_DIR,
+    DataFolder,
+    PlanState,
+)
+from owm_panel.constants import KNOT
+from owm_panel.errors import DataFileError
+from owm_panel.scenario import Scenario, load_results
+
+FORECAST = tomllib.loads(DEFAULT_SCENARIO.read_text(encoding="utf-8"))
+
+
+def plan_text(**changes) -> str:
+    """The forecast sample's TOML with the analytic vessel and absolute sample paths."""
+    import tomli_w
+
+    raw = tomllib.loads(DEFAULT_SCENARIO.read_text(encoding="utf-8"))
+    raw["name"] = "app test plan"
+    raw["data"]["metocean"] = [str(SAMPLE_DIR / "horns_rev3_forecast.nc")]
+    raw["data"]["bathymetry"] = str(SAMPLE_DIR / "horns_rev3_bathymetry.nc")
+    raw["data"]["vessel"] = "vessel.nc"
+    for key, value in changes.items():
+        section, name = key.split("__")
+        raw[section][name] = value
+    return tomli_w.dumps(raw)
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("app_data")
+    rao = analytic_rao()
+    vessel.write_rao(vessel.make_rao_dataset(
+        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
+        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
+        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
+        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
+        provenance="analytic test body"), root / "vessel.nc")
+    (root / "plan.toml").write_text(plan_text(), encoding="utf-8")
+    return root
+
+
+def run(state) -> bool:
+    """Run the session's plan to completion (on a fresh loop in another thread: a browser test
+    of the same pytest process may already run a loop in this one)."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, state.run()).result()
+
+
+@pytest.fixture
+def state(data_dir):
+    st = PlanState(data_dir=data_dir, scenario_path=data_dir / "plan.toml")
+    assert st.error == ""
+    assert run(st), st.error
+    return st
+
+
+def phase_max(trips, name, code):
+    """Per-trip maximum of ``name`` over the steps of phase ``code``, from the raw steps."""
+    inside = trips["phase"].values == code
+    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
+
+
+def expected_feasible(trips, *, out, bow, back):
+    return ((phase_max(trips, "msi", 0) <= out) & (phase_max(trips, "bow_heave", 1) <= bow)
+            & (phase_max(trips, "msi", 2) <= back))
+
+
+def test_default_opens_the_forecast_sample_with_the_demo_ctv():
+    st = PlanState()
+    assert st.error == ""
+    assert Path(st.scenario_file) == DEFAULT_SCENARIO.resolve()
+    assert st.scenario.title == FORECAST["name"]
+    assert Path(st.vessel_file) == (SAMPLE_DIR / FORECAST["data"]["vessel"]).resolve()
+    assert st.scenario.msi_measure == "seed"  # the sample reproduces the paper's thresholds
+    assert st.stale and st.evaluated is None
+    labels = st.param.scenario_file.names
+    assert "samples/horns_rev3_hindcast.toml" in labels
+
+
+def test_limit_change_flips_the_expected_trips_without_physics(state):
+    trips = state.last_run.trips
+    run_before = state.last_run
+    np.testing.assert_array_equal(state.evaluated["feasible"].values,
+                                  expected_feasible(trips, out=25.0, bow=0.6, back=50.0))
+    # Enough rungs for the analytic body's bow heave, then an MSI limit between two trips'
+    # sail-out maxima: the trips above it must flip, the others stay.
+    bow = 0.2 * (12 - 1)
+    assert phase_max(trips, "bow_heave", 1).max() < bow
+    state.scenario.rungs = 12
+    before = state.evaluated["feasible"].values.copy()
+    np.testing.assert_array_equal(before, expected_feasible(trips, out=25.0, bow=bow,
+                                                            back=50.0))
+    out = phase_max(trips, "msi", 0)
+    values = np.unique(np.round(out[before], 6))
+    limit = float((values[len(values) // 2 - 1] + values[len(values) // 2]) / 2)
+    state.scenario.msi_sail_out_limit = limit
+    after = state.evaluated["feasible"].values
+    np.testing.assert_array_equal(after, expected_feasible(trips, out=limit, bow=bow,
+                                                           back=50.0))
+    flipped = before & ~after
+    assert flipped.any() and after.any()
+    assert (out[flipped] > limit).all()
+    assert state.last_run is run_before and not state.stale  # no physics re-run
+    assert state.grid.attrs["msi_sail_out_limit"] == limit
+    np.testing.assert_array_equal(state.grid["ok_msi_max_out"].values,
+                                  state.grid["msi_max_out"].values <= limit)
+    i = int(np.nonzero(flipped)[0][0])
+    state.selected_trip = i
+    assert state.verdict["failure"] == "sail-out MSI"
+    assert state.verdict["why"].startswith("sail-out MSI") and " exceeds " in state.verdict["why"]
+    assert state.verdict["limits"][0] == limit
+
+
+def test_rung_count_sets_the_bow_heave_limit(state):
+    # The seed's ladder: 4 rungs at 0.20 m → (4 − 1) × 0.20 = 0.60 m (its Table 2).
+    assert "= 0.60 m" in state.bow_heave_limit_text()
+    trips = state.last_run.trips
+    state.scenario.rungs = 5
+    assert "(5 − 1) × 0.20 m = 0.80 m" in state.bow_heave_limit_text()
+    assert state.evaluated.attrs["bow_heave_limit"] == pytest.approx(0.80)
+    np.testing.assert_array_equal(state.evaluated["feasible"].values,
+                                  expected_feasible(trips, out=25.0, bow=0.80, back=50.0))
+    np.testing.assert_array_equal(state.grid["ok_bow_heave_site"].values,
+                                  state.grid["bow_heave_site"].values <= 0.80)
+    state.scenario.rung_spacing = 0.10
+    assert state.evaluated.attrs["bow_heave_limit"] == pytest.approx(0.40)
+
+
+def test_route_edit_marks_physics_stale_and_a_rerun_changes_results(state):
+    first = state.last_run
+    generation = state.generation
+    table = state.route_table()
+    lon, lat = table["lon"].to_numpy(), table["lat"].to_numpy()
+    lon[4], lat[4] = 8.23, 55.42  # the turn off the channel, moved south-west
+    assert state.move_waypoints(lon, lat)
+    assert state.stale and state.generation == generation + 1
+    assert state.last_run is first  # nothing re-run yet
+    assert run(state)
+    assert not state.stale and state.last_run is not first
+    # The sail-out takes the new geodesic legs at their speeds (pyproj, independently).
+    pts = np.asarray(state.scenario.route_out)
+    _, _, dist = Geod(ellps="WGS84").inv(pts[:-1, 0], pts[:-1, 1], pts[1:, 0], pts[1:, 1])
+    assert state.last_run.trips.attrs["sail_out_s"] == pytest.approx(
+        np.sum(dist / (pts[:-1, 2] * KNOT)), rel=1e-9)
+    assert state.last_run.trips.attrs["sail_out_s"] > first.trips.attrs["sail_out_s"]
+    assert not np.allclose(state.evaluated["msi_max_sail_out"].values,
+                           first.trips["msi_max_sail_out"].values)
+    assert state.last_run.grid is not first.grid  # the route changes the window grid
+
+
+def test_work_duration_rerun_keeps_the_window_grid(state):
+    grid = state.last_run.grid
+    state.scenario.operation_hours = 5.0
+    assert state.stale
+    assert run(state)
+    assert state.last_run.grid is grid  # Figure 10 does not depend on the work duration
+    trips = state.last_run.trips
+    at_site = (trips["phase"].values[0] == 1).sum() - 1
+    assert at_site * state.scenario.time_step_s == pytest.approx(5 * 3600.0, abs=60.0)
+
+
+def test_selection_from_the_grid_and_vessel_position(state):
+    assert state.select_cell(1, 8)  # second day, 08:00
+    assert pd.Timestamp(state.verdict["departure"]) == pd.Timestamp("2018-11-19 08:00")
+    trip = state.trip
+    k = 40
+    lon, lat = state.vessel_at(trip["time"].values[k])
+    assert (lon, lat) == pytest.approx((float(trip["lon"][k]), float(trip["lat"][k])))
+    assert state.vessel_at(np.datetime64("2018-11-01T00:00")) is None
+    assert not state.select_cell(1, 15)  # no departure at 15:00 in the plan
+    assert "no trip departs at 2018-11-19 15:00" in state.status
+    assert pd.Timestamp(state.verdict["departure"]) == pd.Timestamp("2018-11-19 08:00")
+
+
+def test_path_traversal_and_outside_files_are_refused(state, data_dir, tmp_path):
+    outside = tmp_path / "secret.toml"
+    outside.write_text(plan_text(), encoding="utf-8")
+    title = state.scenario.title
+    for name in ("../../etc/passwd", str(outside), f"{data_dir}/../{outside.name}"):
+        assert not state.load_scenario(name)
+        assert "outside the data folder" in state.error and "\n" not in state.error
+    link = data_dir / "link.toml"
+    if link.is_symlink() or link.exists():
+        link.unlink()
+    os.symlink(outside, link)
+    try:
+        assert not state.load_scenario("link.toml")  # a symlink cannot lead outside either
+        assert "outside the data folder" in state.error
+        assert "data/link.toml" not in state.param.scenario_file.names
+    finally:
+        link.unlink()
+    state.vessel_file = "/etc/hostname"
+    assert "outside the data folder" in state.error
+    assert Path(state.scenario.path(state.scenario.vessel)).resolve() == data_dir / "vessel.nc"
+    upload = plan_text().replace('vessel = "vessel.nc"', 'vessel = "../../../etc/hostname"')
+    assert not state.load_upload("plan.toml", upload.encode())
+    assert "outside the data folder" in state.error and "'data.vessel'" in state.error
+    assert state.scenario.title == title and state.evaluated is not None
+    with pytest.raises(DataFileError, match="outside the data folder"):
+        DataFolder(data_dir).resolve("../x.nc")
+
+
+@pytest.mark.parametrize(("name", "data", "match"), [
+    ("plan.toml", b"[data\nmetocean = 1", "not valid TOML"),
+    ("plan.toml", b"\x80\x04\x95pickle", "not UTF-8 text"),
+    ("plan.pkl", b"name = 'x'", "not a .toml file"),
+    ("plan.toml", b"#" * (MAX_UPLOAD_BYTES + 1), f"at most {MAX_UPLOAD_BYTES} bytes"),
+    ("plan.toml", b"[criteria]\nmsi_sail_ot = 25.0\n", "unknown key 'criteria.msi_sail_ot'"),
+])
+def test_bad_upload_is_reported_and_the_session_keeps_working(state, name, data, match):
+    title = state.scenario.title
+    evaluated = state.evaluated
+    assert not state.load_upload(name, data)
+    assert match in state.error and "\n" not in state.error
+    assert state.scenario.title == title and state.evaluated is evaluated
+    state.scenario.msi_sail_out_limit = 20.0  # still live
+    assert state.evaluated.attrs["msi_sail_out_limit"] == 20.0
+
+
+def test_upload_resolves_relative_files_in_the_data_folder(state, data_dir):
+    text = plan_text(route__back_speed_kn=24.0)
+    assert state.load_upload("my plan.toml", text.encode("utf-8")), state.error
+    assert state.scenario.back_speed_kn == 24.0
+    assert Path(state.scenario.base_dir) == data_dir.resolve()
+    assert state.scenario_file == "upload: my plan.toml"
+    assert state.stale and state.evaluated is None
+    assert run(state), state.error
+    assert state.last_run.trips.sizes["trip"] == 35
+
+
+def test_a_failed_run_keeps_the_previous_results(state, data_dir):
+    evaluated = state.evaluated
+    state.scenario.vessel = str(data_dir / "missing.nc")
+    assert not run(state)
+    assert "missing.nc" in state.error and "does not exist" in state.error
+    assert state.evaluated is evaluated and state.stale
+
+
+def test_exports_follow_the_live_criteria(state, tmp_path):
+    state.scenario.msi_sail_out_limit = 15.0
+    table = pd.read_csv(io.BytesIO(state.windows_csv()))
+    assert len(table) == 35
+    counts = table["verdict"].value_counts()
+    feasible = state.evaluated["feasible"].values
+    assert counts.get("feasible", 0) == feasible.sum()
+    assert set(table.columns) >= {"departure [UTC]", "msi_max_sail_out [%]",
+                                  "bow_heave_max_operation [m]", "why"}
+    path = tmp_path / "r.nc"
+    path.write_bytes(state.results_netcdf())
+    trips, grid = load_results(path)
+    np.testing.assert_array_equal(trips["feasible"].values, feasible)
+    assert trips.attrs["msi_sail_out_limit"] == 15.0
+    assert Scenario.from_dict(tomllib.loads(trips.attrs["scenario"])).msi_sail_out_limit == 15.0
+    assert grid.attrs["msi_sail_out_limit"] == 15.0
+    rows = pd.read_csv(io.BytesIO(state.grid_csv()))
+    assert len(rows) == grid.sizes["date"] * grid.sizes["hour"]
+
+
+def test_ensemble_members_give_a_probability_of_success(state):
+    state.scenario.ensemble_members = 3
+    assert run(state), state.error
+    trips = state.last_run.trips
+    assert trips.sizes["member"] == 3
+    prob = state.comparison["probability"]
+    assert prob is not None and int(prob.attrs["n_members"]) == 3
+    per_member = np.stack([expected_feasible(trips.isel(member=m), out=25.0, bow=0.6,
+                                             back=50.0) for m in range(3)])
+    np.testing.assert_allclose(prob["probability_of_success"].values, per_member.mean(axis=0))
+    state.scenario.msi_sail_out_limit = 12.0  # live, per member
+    per_member = np.stack([expected_feasible(trips.isel(member=m), out=12.0, bow=0.6,
+                                             back=50.0) for m in range(3)])
+    np.testing.assert_allclose(state.comparison["probability"]["probability_of_success"],
+                               per_member.mean(axis=0))
+    assert "members" in state.verdict["why"]
+
+
+def test_a_run_reports_progress_and_leaves_the_event_loop_free(state):
+    state.scenario.time_step_s = 90.0  # a plan no session has run: no cached results
+    seen, ticks = [], []
+    state.param.watch(lambda e: seen.append(e.new), ["progress"])
+
+    async def main():
+        async def ticker():
+            while True:
+                ticks.append(state.running)
+                await asyncio.sleep(0.005)
+
+        task = asyncio.create_task(ticker())
+        ok = await state.run()
+        task.cancel()
+        return ok
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        assert pool.submit(asyncio.run, main()).result(), state.error
+    assert seen[-1] == 100 and seen == sorted(seen) and len(set(seen)) >= 3
+    assert sum(ticks) >= 5  # the loop kept running while the worker thread simulated
+    assert not state.running
