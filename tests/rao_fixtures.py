@@ -30,3 +30,16 @@ def analytic_rao(*, omega=None, headings=None, speeds_kn=(0, 6, 12, 18, 21), dep
                "reference_point": [10.5, 0.0, 1.0], "phase_convention": "exp(-i omega t)"},
     )
     return ds
+
+
+def write_analytic_rao(path):
+    """The analytic test body as an RAO file of the project's own schema (for scenario tests)."""
+    from owm_panel import vessel
+
+    rao = analytic_rao()
+    return vessel.write_rao(vessel.make_rao_dataset(
+        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
+        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
+        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
+        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
+        provenance="analytic test body"), path)

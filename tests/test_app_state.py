@@ -17,9 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 from pyproj import Geod
-from rao_fixtures import analytic_rao
+from rao_fixtures import write_analytic_rao
 
-from owm_panel import vessel
 from owm_panel.app.state import (
     DEFAULT_SCENARIO,
     MAX_UPLOAD_BYTES,
@@ -52,13 +51,7 @@ def plan_text(**changes) -> str:
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("app_data")
-    rao = analytic_rao()
-    vessel.write_rao(vessel.make_rao_dataset(
-        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
-        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
-        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
-        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
-        provenance="analytic test body"), root / "vessel.nc")
+    write_analytic_rao(root / "vessel.nc")
     (root / "plan.toml").write_text(plan_text(), encoding="utf-8")
     return root
 

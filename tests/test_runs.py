@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
-from rao_fixtures import analytic_rao
+from rao_fixtures import write_analytic_rao
 
-from owm_panel import runs, vessel
+from owm_panel import runs
 from owm_panel.errors import CoverageError, DataFileError, InputError
 from owm_panel.nomenclature import set_attributes
 from owm_panel.scenario import Scenario, load_results
@@ -239,13 +239,7 @@ def test_farm_and_fleet_dims(tmp_path):
                        coords={"latitude": lat, "longitude": lon},
                        attrs={"owm_panel_schema": "bathymetry/1"})
     set_attributes(bathy).to_netcdf(tmp_path / "bathy.nc")
-    rao = analytic_rao()
-    vessel.write_rao(vessel.make_rao_dataset(
-        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
-        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
-        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
-        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
-        provenance="analytic test body"), tmp_path / "analytic.nc")
+    write_analytic_rao(tmp_path / "analytic.nc")
     common = [[1.00, 53.00, 20.0], [1.30, 53.20, 0.0]]  # port → farm entry
     text = f"""
 name = "Dudgeon farm"

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 import xarray as xr
-from rao_fixtures import analytic_rao
+from rao_fixtures import write_analytic_rao
 from test_trips import flat_bathymetry, point_series
 
-from owm_panel import cli, vessel
+from owm_panel import cli
 from owm_panel.errors import ScenarioError
 from owm_panel.scenario import Scenario, load_results
 
@@ -53,13 +53,7 @@ def folder(tmp_path):
                        dir_swell=330.0, start="2018-11-18", end="2018-11-22")
     met.to_netcdf(tmp_path / "met.nc")
     flat_bathymetry().to_netcdf(tmp_path / "bathy.nc")
-    rao = analytic_rao()
-    vessel.write_rao(vessel.make_rao_dataset(
-        rao["rao"].values, dof=list(rao["dof"].values), depth=rao["depth"].values,
-        speed=rao["speed"].values, heading=rao["heading"].values, omega=rao["omega"].values,
-        name="analytic", length=21.0, beam=7.5, draft=1.15, reference_point=(10.5, 0.0, 1.0),
-        bow_point=(9.0, 0.0, 2.0), seat_point=(0.0, 1.5, 2.5), source="test",
-        provenance="analytic test body"), tmp_path / "vessel.nc")
+    write_analytic_rao(tmp_path / "vessel.nc")
     (tmp_path / "plan.toml").write_text(TOML)
     return tmp_path
 
