@@ -107,7 +107,7 @@ def route_legs(points, *, back=None) -> hv.Segments:
     points : sequence of [lon °E, lat °N, speed kn]
         Waypoints Port → Site; the speed is that of the leg starting at the point.
     back : sequence of [lon, lat, speed], optional
-        A separate way back (drawn dashed-free alike, coloured by its own speeds).
+        A separate way back, coloured by its own speeds.
     """
     rows = []
     for pts, way in ((_points(points), "out"), (_points(back or []), "back")):

@@ -125,7 +125,7 @@ class WindowsView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         st = state
-        self._days = self._shape()
+        self._grid_shape = self._shape()
         self._pane = pn.pane.HoloViews(self._dmap(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
         st.param.watch(self._on_grid, ["grid"])
@@ -148,7 +148,7 @@ class WindowsView(pn.viewable.Viewer):
 
     def _dmap(self):
         st = self.state
-        height = min(140 + 3 * 24 * self._days[0], 720)
+        height = min(140 + 3 * 24 * self._grid_shape[0], 720)
         content = hv.DynamicMap(pn.bind(self._content, grid=st.param.grid,
                                         verdict=st.param.verdict, height=height))
         # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
@@ -162,8 +162,8 @@ class WindowsView(pn.viewable.Viewer):
         return (content * hit).opts(show_legend=False)
 
     def _on_grid(self, *events):
-        if self._shape() != self._days:  # size and axes are fixed when a plot is first drawn
-            self._days = self._shape()
+        if self._shape() != self._grid_shape:  # size and axes are fixed when a plot is first drawn
+            self._grid_shape = self._shape()
             self._pane.object = self._dmap()
 
     def _summary(self, evaluated, grid):
