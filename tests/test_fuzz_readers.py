@@ -203,6 +203,17 @@ def _check_parsed(sc):
         assert "\n" not in str(exc)
 
 
+def _parsed_or_refused(raw):
+    """The parsed scenario, or None after checking the refusal is one line naming the file."""
+    try:
+        sc = Scenario.from_dict(raw, base_dir=SAMPLES, source="fuzz.toml")
+    except ScenarioError as exc:
+        assert str(exc).startswith("scenario 'fuzz.toml': ") and "\n" not in str(exc)
+        return None
+    _check_parsed(sc)
+    return sc
+
+
 @SETTINGS
 @given(edits=st.lists(st.tuples(st.sampled_from(sorted(FIELDS)),
                                 st.one_of(st.none(), TOML_VALUE)), min_size=1, max_size=4))
@@ -210,12 +221,7 @@ def test_scenario_values_of_any_type_are_refused_by_key(edits):
     raw = _base()
     for key, value in edits:
         _set(raw, key, value)
-    try:
-        sc = Scenario.from_dict(raw, base_dir=SAMPLES, source="fuzz.toml")
-    except ScenarioError as exc:
-        assert str(exc).startswith("scenario 'fuzz.toml': ") and "\n" not in str(exc)
-        return
-    _check_parsed(sc)
+    _parsed_or_refused(raw)
 
 
 ROUTE_NUMBER = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
@@ -232,12 +238,9 @@ def test_routes_of_any_numbers_are_refused_by_key(points, back_speed):
         raw["route"].pop("back_speed_kn")
     else:
         raw["route"]["back_speed_kn"] = back_speed
-    try:
-        sc = Scenario.from_dict(raw, base_dir=SAMPLES, source="fuzz.toml")
-    except ScenarioError as exc:
-        assert str(exc).startswith("scenario 'fuzz.toml': ") and "\n" not in str(exc)
+    sc = _parsed_or_refused(raw)
+    if sc is None:
         return
-    _check_parsed(sc)
     out, back = sc.routes()
     assert out.duration > 0 and math.isfinite(out.duration) and math.isfinite(back.duration)
 
