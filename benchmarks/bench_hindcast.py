@@ -1,7 +1,9 @@
 """Benchmark (issues 4 and 5): the 6-month sample hindcast with both engines, and what a planner
 does after it (new limits, the comparison with Hs thresholds, the ±10 % study, an ensemble).
 
-Prints wall times, peak memory (tracemalloc) and the cached/direct ratio measured in one run.
+Prints wall and CPU times, peak memory (tracemalloc, in a separate run so that its bookkeeping
+does not slow the timed ones) and the cached/direct ratio measured in one run. The ratio uses
+CPU time: these machines are shared, and wall time measures the neighbours too.
 
     python benchmarks/bench_hindcast.py [--skip-direct]
 """
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from owm_panel import compare, windows
+from owm_panel import compare, engine, windows
 from owm_panel.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,6 +25,7 @@ SAMPLES = ROOT / "sample_data"
 
 
 def timed(fn):
+    """Result, wall time [s] and peak traced memory [MiB] of one call."""
     tracemalloc.start()
     t0 = time.perf_counter()
     out = fn()
@@ -30,6 +33,29 @@ def timed(fn):
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     return out, dt, peak
+
+
+def clocked(fn):
+    """Result, wall time and CPU time [s] of one call (no tracing)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def time_engine(cls):
+    """Accumulate the CPU time spent inside ``cls.moments`` (the engine alone)."""
+    spent = {"s": 0.0}
+    inner = cls.moments
+
+    def moments(self, states, *, progress=None):
+        t0 = time.process_time()
+        try:
+            return inner(self, states, progress=progress)
+        finally:
+            spent["s"] += time.process_time() - t0
+
+    cls.moments = moments
+    return spent
 
 
 def main(argv=None):
@@ -42,17 +68,27 @@ def main(argv=None):
     eng, t_tables, _ = timed(lambda: sc.make_engine(rao))
     print(f"cached engine tables: {t_tables:.1f} s (built once per vessel, kept on disk)")
 
-    res, t_cached, m_cached = timed(lambda: sc.run(window_grid=False))
+    in_cached = time_engine(engine.CachedEngine)
+    in_direct = time_engine(engine.DirectEngine)
+    res, t_cached, c_cached = clocked(lambda: sc.run(window_grid=False))
+    e_cached = in_cached["s"]
+    _, _, m_cached = timed(lambda: sc.run(window_grid=False))
     n = res.trips.sizes["trip"]
     print(f"hindcast, {n} trips × {res.trips.sizes['step']} steps of {sc.time_step_s:g} s")
-    print(f"  cached engine : {t_cached:7.2f} s, peak {m_cached:7.0f} MiB (trips + evaluation)")
+    print(f"  cached engine : {t_cached:7.2f} s wall, {c_cached:6.2f} s CPU, peak "
+          f"{m_cached:5.0f} MiB (trips + evaluation; target < 5 s, < 2 GB)")
     _, t_grid, _ = timed(lambda: sc.window_grid(met, bathy, eng))
     print(f"  window grid   : {t_grid:7.2f} s (transits departing every working hour)")
     if not args.skip_direct:
         sc.engine = "direct"
-        res_d, t_direct, m_direct = timed(lambda: sc.run(window_grid=False))
-        print(f"  direct engine : {t_direct:7.2f} s, peak {m_direct:7.0f} MiB")
-        print(f"  cached/direct : {t_direct / t_cached:7.1f} × faster")
+        res_d, t_direct, c_direct = clocked(lambda: sc.run(window_grid=False))
+        print(f"  direct engine : {t_direct:7.2f} s wall, {c_direct:6.2f} s CPU")
+        print(f"  cached/direct : {c_direct / c_cached:7.1f} × faster in CPU time "
+              f"({t_direct / t_cached:.1f} × wall; whole run; target ≥ 20×)")
+        e_direct = in_direct["s"]
+        print(f"  engine alone  : cached {e_cached:.2f} s, direct {e_direct:.2f} s CPU → "
+              f"{e_direct / e_cached:.1f} × (the rest — sampling, de-duplication, bookkeeping — "
+              f"is shared: {c_cached - e_cached:.2f} s)")
         for v in ("msi", "bow_heave"):
             a, b = res_d.trips[v].values, res.trips[v].values
             ok = np.isfinite(a) & (a > (1.0 if v == "msi" else 0.01))

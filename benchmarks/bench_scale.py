@@ -1,9 +1,11 @@
 """Benchmark (issue 8): long hindcasts on one core, and a 2-worker Dask LocalCluster.
 
-Prints, in one run: trips per second on one core for the shipped 6-month hindcast and the
-30-year synthetic hindcast (7 departures a day, ≈ 75,000 trips), the cost per trip (slope of a
-linear fit of the run time against the number of trips over 0.5, 5 and 30 years), the peak
-memory (RSS) of each run, and the speed-up of a 2-worker LocalCluster over one process.
+Prints, in one run: the time to open the 119 files of the 30-year hindcast
+(``runs.open_inputs``: probe, read, check and join them, in a fresh process), trips per second
+on one core for the shipped 6-month hindcast and the 30-year synthetic hindcast (7 departures a
+day, ≈ 75,000 trips), the cost per trip (slope of a linear fit of the run time against the
+number of trips over 0.5, 5 and 30 years), the peak memory (RSS) of each run, and the speed-up
+of a 2-worker LocalCluster over one process.
 
 Every measurement runs in its own process (its peak RSS is its own, BLAS pinned to one thread).
 The long hindcast is generated first if missing (``owm-panel sample-data --long-hindcast``).
@@ -54,6 +56,20 @@ def scenario(kind, start, end):
     return sc
 
 
+def measure_open(case, chunk_days):
+    """Open the case's metocean files and bathymetry as ``run_chunked`` does: JSON."""
+    import dask
+
+    from owm_panel import runs
+
+    sc = scenario(*CASES[case])
+    t0, c0 = time.perf_counter(), time.process_time()
+    with dask.config.set(scheduler="threads"):
+        runs.open_inputs(sc, chunk_hours=24 * max(chunk_days + 2, 31))
+    print(json.dumps({"files": len(sc.metocean), "seconds": time.perf_counter() - t0,
+                      "cpu": time.process_time() - c0}))
+
+
 def measure(case, workers, chunk_days):
     """One run in this process: JSON with trips, seconds and peak RSS."""
     from owm_panel import runs
@@ -84,11 +100,11 @@ def measure(case, workers, chunk_days):
                       "rss_mib": rss, "workers_cpu": workers_cpu}))
 
 
-def spawn(case, *, workers=0, chunk_days=60):
+def spawn(case, *, workers=0, chunk_days=60, open_only=False):
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     proc = subprocess.run(
         [sys.executable, __file__, "--measure", case, "--workers", str(workers),
-         "--chunk-days", str(chunk_days)],
+         "--chunk-days", str(chunk_days), *(["--open-only"] if open_only else [])],
         capture_output=True, text=True, env=env, check=False,
     )
     if proc.returncode != 0:
@@ -102,8 +118,11 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--chunk-days", type=int, default=60, help="days per chunk (default 60)")
     ap.add_argument("--quick", action="store_true", help="skip the 30-year run")
+    ap.add_argument("--open-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.measure:
+        if args.open_only:
+            return measure_open(args.measure, args.chunk_days)
         return measure(args.measure, args.workers, args.chunk_days)
 
     if not any(LONG.glob("hindcast_*.nc")):
@@ -116,6 +135,9 @@ def main(argv=None):
     size = sum(p.stat().st_size for p in LONG.glob("hindcast_*.nc")) / 2**20
     print(f"long hindcast: {len(list(LONG.glob('hindcast_*.nc')))} files, {size:.0f} MiB, "
           f"{LONG_PERIOD[0][:10]} – {LONG_PERIOD[1][:10]} (4 files a year, 0.2° × 0.1° grid)")
+    r = spawn("30 years", chunk_days=args.chunk_days, open_only=True)
+    print(f"open {r['files']} files: {r['seconds']:.1f} s wall, {r['cpu']:.1f} s CPU (probe in "
+          "one child process, read, check gaps, join; runs.open_inputs in a fresh process)")
     print(f"one core, chunks of {args.chunk_days} days, per-trip results, no window grid:")
     rows = {}
     for case in CASES:

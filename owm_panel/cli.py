@@ -8,12 +8,11 @@ traceback.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
-from .errors import DataFileError, OwmError
+from .errors import OwmError
 
 SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_data"
 DEFAULT_SCENARIO = SAMPLE_DIR / "horns_rev3_forecast.toml"
@@ -44,21 +43,8 @@ class _Progress:
             self.bar.close()
 
 
-def _check_out(path):
-    """Refuse an output path that cannot become a file, without creating anything."""
-    path = Path(path)
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    why = ("is a folder" if path.is_dir() else f"'{parent}' is not a folder" if not parent.is_dir()
-           else f"folder '{parent}' is not writable" if not os.access(parent, os.W_OK) else None)
-    if why:
-        raise DataFileError(f"output file '{path}': cannot be written ({why}); expected a "
-                            "writable file path")
-
-
 def _cmd_run(args):
-    from . import windows
+    from . import runs, windows
     from .scenario import Scenario
 
     sc = Scenario.from_toml(args.scenario)
@@ -69,7 +55,7 @@ def _cmd_run(args):
             or sc.vessels):
         return _cmd_run_chunked(args, sc)
     if args.out:
-        _check_out(args.out)  # before the run, not after an hour of it
+        runs.check_out(args.out)  # before the run, not after an hour of it
     prog = _Progress("trips", enabled=not args.quiet)
     t0 = time.perf_counter()
     try:
@@ -126,15 +112,17 @@ def _cmd_run_chunked(args, sc):
     if not args.out:
         raise OwmError("run --chunk-days/--resume/--dask/--trips-only (and a farm or fleet "
                        "scenario) writes its results chunk by chunk; expected --out FILE")
+    runs.check_out(args.out)  # before starting a cluster or any computation
     client = cluster = None
     if args.dask:
         client, cluster = _dask_client(args.dask)
     prog = _Progress("chunks", enabled=not args.quiet)
+    notes = []
     t0 = time.perf_counter()
     try:
         path = runs.run_chunked(sc, out=args.out, chunk_days=args.chunk_days or 30,
                                 resume=args.resume, client=client, progress=prog,
-                                keep_steps=not args.trips_only)
+                                keep_steps=not args.trips_only, notes=notes.append)
     finally:
         prog.close()
         if client is not None:
@@ -156,6 +144,9 @@ def _cmd_run_chunked(args, sc):
         table["success_rate_%"] = np.round(100 * table["feasible"] / n, 1)
         print(table.to_string())
     print(f"results written to {path}")
+    # unknown trips and clamped states are judged apart: say so, as the plain run does
+    for note in notes:
+        print(f"owm-panel: warning: {note}", file=sys.stderr)
     return 0
 
 
@@ -298,7 +289,8 @@ def _cmd_serve(args):
     from .app.main import serve
 
     return serve(args.scenario, port=args.port, address=args.address, show=not args.no_show,
-                 data_dir=args.data_dir)
+                 data_dir=args.data_dir, check_unused_sessions_ms=args.check_unused_sessions,
+                 unused_session_lifetime_ms=args.unused_session_lifetime)
 
 
 def build_parser():
@@ -371,6 +363,11 @@ def build_parser():
     v.add_argument("--data-dir", default=None,
                    help="folder the app may read besides the shipped samples")
     v.add_argument("--no-show", action="store_true", help="do not open a browser tab")
+    v.add_argument("--check-unused-sessions", type=int, default=None, metavar="MS",
+                   help="look for sessions whose browser has gone every MS milliseconds "
+                        "(default 17000)")
+    v.add_argument("--unused-session-lifetime", type=int, default=None, metavar="MS",
+                   help="discard such a session after MS milliseconds (default 15000)")
     v.set_defaults(func=_cmd_serve)
 
     return p

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import comfort, response, spectra, vessel
+from . import comfort, grids, response, spectra, vessel
 from .constants import ANTISYMMETRIC_DOFS, DOFS
 from .errors import DataFileError, InputError
 
@@ -498,38 +498,26 @@ def _speed_grid(rao_speeds, steps):
     return np.unique(np.concatenate([grid[grid < hi], rao_speeds]))
 
 
-_GATHER_BLOCK = 8192
+def _axis_points(grid, x, *, periodic=False):
+    """Lower node, weight of the upper node and clamped flag of ``x`` on one table axis.
+
+    A periodic (heading) axis is expected padded with its first node repeated after the last
+    (:func:`_pad_heading`), so that the upper node is always the next one; it never clamps."""
+    i0, _, w1, clamped = _weights(grid, x, periodic=360.0 if periodic else None)
+    return i0, w1, clamped
 
 
-def _quadrilinear(tab, axes, points, *, periodic_axis=2):
-    """Linear interpolation of ``tab[d, s, h, t, :]`` at per-state points: (n, n_quantity).
+def _pad_heading(tab, axis=2):
+    """The table with its first heading repeated after the last (the 360° wrap)."""
+    return np.concatenate([tab, tab.take([0], axis=axis)], axis=axis)
 
-    The 16 corner cells are formed axis by axis (cell = ((d·ns + s)·nh + h)·nt + t), gathered
-    with ``np.take`` from the table viewed as (cells, quantities) and contracted with their
-    weights, block by block so that the temporaries stay in cache.
-    """
-    per_axis = []
-    clamped = np.zeros(np.shape(points[0]), dtype=bool)
-    for ax, (grid, x) in enumerate(zip(axes, points, strict=True)):
-        i0, i1, w1, cl = _weights(grid, x, periodic=360.0 if ax == periodic_axis else None)
-        w1 = w1.astype(np.float32)
-        per_axis.append((np.stack([i0, i1], axis=1), np.stack([1 - w1, w1], axis=1)))
-        if ax != periodic_axis:
-            clamped |= cl
-    sizes = tab.shape[:4]
+
+def _quadrilinear(tab, axis_points):
+    """Linear interpolation of a heading-padded ``tab[d, s, h, t, :]`` at per-state points
+    given per axis by :func:`_axis_points`: (n_quantity, n) in the table's dtype."""
     flat = tab.reshape(-1, tab.shape[-1])
-    n = clamped.size
-    out = np.empty((n, flat.shape[1]), dtype=np.float32)
-    for start in range(0, n, _GATHER_BLOCK):
-        sl = slice(start, start + _GATHER_BLOCK)
-        idx, w = per_axis[0][0][sl], per_axis[0][1][sl]
-        for (ii, ww), size in zip(per_axis[1:], sizes[1:], strict=True):
-            b = idx.shape[0]
-            idx = (idx[:, :, None] * size + ii[sl, None, :]).reshape(b, -1)
-            w = (w[:, :, None] * ww[sl, None, :]).reshape(b, -1)
-        # np.take on axis 0 gathers rows ~2.5× faster than fancy indexing
-        np.einsum("nc,ncq->nq", w, np.take(flat, idx, axis=0), out=out[sl])
-    return out, clamped
+    return grids.multilinear(flat, tab.shape[:4], [i for i, _, _ in axis_points],
+                             [w for _, w, _ in axis_points], stencil_bad=False)  # fmt: skip
 
 
 class CachedEngine:
@@ -596,6 +584,9 @@ class CachedEngine:
             self.partial, self.wf = self._build(progress)
             if path is not None:
                 _atomic_save_npz(path, partial=self.partial, wf=self.wf)
+        # the interpolation reads the heading wrap from padded copies (kept in memory only)
+        self._partial_padded = _pad_heading(self.partial)
+        self._wf_padded = _pad_heading(self.wf)
 
     def _load(self, path):
         if path is None or not path.exists():
@@ -668,42 +659,50 @@ class CachedEngine:
         n = len(states)
         unknown = states.unknown()
         labels = t.moment_labels
-        out = np.zeros((n, len(labels)))
+        acc = np.zeros((len(labels), n))  # moment-major: every update is a contiguous row
         clamped = np.zeros(n, dtype=bool)
         nch = len(t.channels)
-        m0_cols = [labels.index(f"{ch}.m0") for ch in t.channels]
+        m0_rows = [labels.index(f"{ch}.m0") for ch in t.channels]
         speed = np.maximum(states.speed, 0.0)
         clamped |= states.speed < 0
+        # depth and speed are shared by a state's partitions, Tp by the two tables
+        on_depth = [_axis_points(g, states.depth) for g in (self.depth, self.wf_depth)]
+        on_speed = [_axis_points(g, speed) for g in (self.speed, self.wf_speed)]
+        clamped |= (on_depth[0][2] | on_speed[0][2]) & (np.nan_to_num(states.hs) > 0).any(axis=1)
         for p in range(states.hs.shape[1]):
             hs = np.nan_to_num(states.hs[:, p])
             live = np.nonzero(hs > 0)[0]
             if live.size == 0:
                 continue
-            h2 = (hs[live] ** 2)[:, None]
+            h2 = hs[live] ** 2
             beta = states.beta[live, p]
-            pts = (states.depth[live], speed[live], beta, np.log(states.tp[live, p]))
-            part, cl = _quadrilinear(
-                self.partial, (self.depth, self.speed, self.heading, self._log_tp), pts)
-            wfm, _ = _quadrilinear(
-                self.wf, (self.wf_depth, self.wf_speed, self.wf_heading, self._log_tp), pts)
-            clamped[live] |= cl
-            part = part * h2
-            out[live[:, None], m0_cols] += part[:, :nch]
-            x = (speed[live] * np.cos(np.deg2rad(beta)))[:, None]
+            on_tp = _axis_points(self._log_tp, np.log(states.tp[live, p]))
+            clamped[live] |= on_tp[2]
+            ds = [tuple((a[0][live], a[1][live], None) for a in pair)
+                  for pair in zip(on_depth, on_speed, strict=True)]  # fmt: skip
+            part = _quadrilinear(self._partial_padded, [
+                *ds[0], _axis_points(self.heading, beta, periodic=True), on_tp])
+            wfm = _quadrilinear(self._wf_padded, [
+                *ds[1], _axis_points(self.wf_heading, beta, periodic=True), on_tp])
+            for c, row in enumerate(m0_rows):
+                acc[row, live] += h2 * part[c]
+            x = speed[live] * np.cos(np.deg2rad(beta))
             for q, ch in enumerate(t.msi_channels):
                 c0 = labels.index(f"{ch}.m0")
-                pp = part[:, nch + 8 * q: nch + 8 * (q + 1)]  # (2,0),(1,1),(0,2),(4,0)…(0,4)
-                m2 = pp[:, 0] - 2 * x[:, 0] * pp[:, 1] + x[:, 0] ** 2 * pp[:, 2]
-                xs = x[:, 0]
-                m4 = (pp[:, 3] - 4 * xs * pp[:, 4] + 6 * xs**2 * pp[:, 5] - 4 * xs**3 * pp[:, 6]
-                      + xs**4 * pp[:, 7])
-                out[live, c0 + 1] += m2
-                out[live, c0 + 2] += m4
-                out[live, c0 + 3] += wfm[:, q] * m4
+                # partial moments (2,0),(1,1),(0,2),(4,0),(3,1),(2,2),(1,3),(0,4) of _PARTIALS
+                # in float64: the alternating Doppler polynomial cancels
+                pp = part[nch + 8 * q : nch + 8 * (q + 1)].astype(np.float64)
+                m2 = pp[0] - x * (2 * pp[1] - x * pp[2])
+                m4 = pp[3] - x * (4 * pp[4] - x * (6 * pp[5] - x * (4 * pp[6] - x * pp[7])))
+                m2 *= h2
+                m4 *= h2
+                acc[c0 + 1, live] += m2
+                acc[c0 + 2, live] += m4
+                acc[c0 + 3, live] += wfm[q] * m4
             if progress is not None:
                 progress(p + 1, states.hs.shape[1])
-        out[unknown] = np.nan
-        return out, clamped
+        acc[:, unknown] = np.nan
+        return np.ascontiguousarray(acc.T), clamped
 
 
 ENGINES = {"direct": DirectEngine, "cached": CachedEngine}

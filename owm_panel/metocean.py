@@ -49,13 +49,14 @@ from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 
+import dask
+import dask.array
 import numpy as np
 import pandas as pd
 import xarray as xr
-from numpy.lib.stride_tricks import as_strided
 from scipy import integrate
 
-from . import spectra
+from . import grids, spectra
 from .constants import KNOT
 from .errors import CoverageError, DataFileError, InputError, RouteError
 from .nomenclature import NOMENCLATURE, set_attributes
@@ -187,8 +188,9 @@ def _bearing(east, north):
     """Bearing of the vector (east, north), clockwise from North in [0, 360). [°]"""
     if isinstance(east, xr.DataArray):
         return np.degrees(np.arctan2(east, north)) % 360.0
-    out = np.degrees(np.arctan2(east, north))
-    out += 360.0 * (out < 0.0)  # in place: cheaper than % on millions of points
+    out = np.arctan2(east, north)
+    np.degrees(out, out=out)
+    np.add(out, 360.0, out=out, where=out < 0.0)  # in place: cheaper than % on millions
     return out
 
 
@@ -248,17 +250,13 @@ def _as_timedelta(value, what: str) -> pd.Timedelta:
 # coordinates and time axis
 
 
-# Run in a child process: opens a NetCDF file and reads every group's and variable's
-# metadata. netCDF-C 4.10 / HDF5 2.2 free a handle twice when they close a file after failing
-# to read a corrupt attribute, which kills the interpreter: the child meets it instead.
+# Run in a child process: opens each NetCDF file given and reads every group's and variable's
+# metadata, printing "<index> ok" after each. netCDF-C 4.10 / HDF5 2.2 free a handle twice when
+# they close a file after failing to read a corrupt attribute, which kills the interpreter: the
+# child meets it instead (it then stops; the files after it are probed in a new child).
 _PROBE = """
 import os, sys
 import netCDF4
-try:
-    ds = netCDF4.Dataset(sys.argv[1])
-except Exception as exc:
-    print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-    sys.exit(0)  # not NetCDF at all: the reader says so, nothing is left open
 def walk(group):
     for name in group.ncattrs():
         group.getncattr(name)
@@ -268,57 +266,127 @@ def walk(group):
             var.getncattr(name)
     for sub in group.groups.values():
         walk(sub)
-try:
-    walk(ds)
-except Exception as exc:
-    print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, flush=True)
-    os._exit(3)  # never close a handle after such an error: that is what crashes
-ds.close()
+def first(exc):
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+for k, path in enumerate(sys.argv[1:]):
+    try:
+        ds = netCDF4.Dataset(path)
+    except Exception as exc:
+        print(k, "ok", flush=True)  # not NetCDF at all: the reader says so, nothing is open
+        continue
+    try:
+        walk(ds)
+    except Exception as exc:
+        print(k, "bad", first(exc), flush=True)
+        os._exit(3)  # never close a handle after such an error: that is what crashes
+    ds.close()
+    print(k, "ok", flush=True)
 """
+#: Seconds a child may spend on one file's header before the file is declared unreadable.
+_PROBE_TIMEOUT = 120.0
+#: Probe results per file state (resolved path, size, mtime): None (intact) or the reason.
+_PROBED: dict[tuple, str | None] = {}
 
 
-@lru_cache(maxsize=64)
-def _probe(key) -> str | None:
+def _probe_child(paths: list[str]) -> dict[int, str | None]:
+    """Probe ``paths`` in one child process, until the first file that fails: the result of
+    every file probed (by index); files after a failure are absent."""
+    import queue
     import subprocess
     import sys
+    import threading
 
+    proc = subprocess.Popen([sys.executable, "-c", _PROBE, *paths], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    lines: queue.Queue = queue.Queue()
+
+    def pump():
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    out: dict[int, str | None] = {}
     try:
-        done = subprocess.run([sys.executable, "-c", _PROBE, key[0]], capture_output=True,
-                              text=True, timeout=120)
-    except subprocess.TimeoutExpired:
-        return "the NetCDF library did not finish reading its header in 120 s"
-    if done.returncode == 0:
-        return None
-    if done.returncode == 3:
-        return f"a corrupt header or attribute: {done.stdout.strip()}"
-    return f"the NetCDF library crashed reading it (exit {done.returncode})"
+        while True:
+            try:
+                line = lines.get(timeout=_PROBE_TIMEOUT)
+            except queue.Empty:
+                proc.kill()
+                out[len(out)] = ("the NetCDF library did not finish reading its header in "
+                                 f"{_PROBE_TIMEOUT:.0f} s")
+                return out
+            if line is None:
+                break
+            index, status, *why = line.rstrip("\n").split(" ", 2)
+            out[int(index)] = (None if status == "ok"
+                               else f"a corrupt header or attribute: {why[0] if why else ''}")
+        code = proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        proc.stdout.close()
+    if code != 3 and len(out) < len(paths):  # 3: the child named the bad file itself
+        out[len(out)] = f"the NetCDF library crashed reading it (exit {code})"
+    return out
 
 
-def probe_netcdf(path, *, kind: str = "metocean") -> None:
-    """Raise :class:`DataFileError` if reading the metadata of a NetCDF file would fail in a
-    way that crashes the interpreter (a corrupt HDF5 attribute); checked once per file state
-    in a child process (about 0.3 s).
+def _probe_all(keys: Sequence[tuple]) -> None:
+    """Probe the files of ``keys`` not probed yet, all in one child process (one more after
+    each file that kills it), and remember the results."""
+    todo = list(dict.fromkeys(k for k in keys if k not in _PROBED))
+    if len(_PROBED) + len(todo) > 4096:
+        _PROBED.clear()  # bounded: file states of a long session
+    while todo:
+        found = _probe_child([k[0] for k in todo]) or {0: "the NetCDF library crashed"}
+        for i, why in found.items():
+            _PROBED[todo[i]] = why
+        todo = todo[len(found):]
 
-    Parameters
-    ----------
-    path : str or path-like
-        File; files without an HDF5 (NetCDF-4) signature are left to the readers.
-    kind : str, default "metocean"
-        Word naming the file in the message (``"bathymetry"``, ``"RAO"``, ``"results"``).
-    """
-    path = Path(path)
+
+def _probe_key(path: Path) -> tuple | None:
+    """The file state a probe result holds for, or None if the file needs no probe (missing,
+    unreadable or without an HDF5 signature: the readers name those)."""
     try:
         with open(path, "rb") as f:
             head = f.read(8)
         st = path.stat()
     except OSError:
-        return  # the reader names a missing or unreadable file
+        return None
     if head != b"\x89HDF\r\n\x1a\n":
-        return  # classic NetCDF has no HDF5 heap: the crash needs an HDF5 (NetCDF-4) file
-    why = _probe((str(path.resolve()), st.st_size, st.st_mtime_ns))
-    if why is not None:
-        raise DataFileError(f"{kind} file '{path.name}': cannot be read as NetCDF ({why}); "
-                            "expected an intact NetCDF file")
+        return None  # classic NetCDF has no HDF5 heap: the crash needs an HDF5 (NetCDF-4) file
+    return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+
+def _probe_many(paths) -> None:
+    """Probe every NetCDF-4 file of ``paths`` not probed yet, in one child process, and keep
+    the results for :func:`probe_netcdf` (which raises, file by file, where it is called)."""
+    _probe_all([k for k in (_probe_key(Path(p)) for p in paths) if k is not None])
+
+
+def probe_netcdf(path, *, kind: str = "metocean") -> None:
+    """Raise :class:`DataFileError` if reading the metadata of a NetCDF file would fail in a
+    way that crashes the interpreter (a corrupt HDF5 attribute); checked once per file state
+    in a child process (about 0.3 s, most of it starting the child).
+
+    Parameters
+    ----------
+    path : str, path-like or sequence of them
+        File(s); files without an HDF5 (NetCDF-4) signature are left to the readers. Several
+        files are probed in one child process, and the first bad one (in the given order) is
+        named.
+    kind : str, default "metocean"
+        Word naming the file in the message (``"bathymetry"``, ``"RAO"``, ``"results"``).
+    """
+    many = [path] if isinstance(path, str | os.PathLike) else list(path)
+    keys = [(Path(p), _probe_key(Path(p))) for p in many]
+    _probe_all([k for _, k in keys if k is not None])
+    for p, key in keys:
+        why = None if key is None else _PROBED.get(key)
+        if why is not None:
+            raise DataFileError(f"{kind} file '{p.name}': cannot be read as NetCDF ({why}); "
+                                "expected an intact NetCDF file")
 
 
 def _open_netcdf(path, *, chunks=None, kind="metocean") -> xr.Dataset:
@@ -623,7 +691,12 @@ def read_cmems(path, *, chunks=None) -> xr.Dataset:
     VHM0_SW2 is merged into the swell by energy (see :func:`_assemble_waves`). Physics
     velocities at several depths are taken at the shallowest one. Land cells stay NaN.
     """
-    ds = _standardise_coords(_open_netcdf(path, chunks=chunks), path)
+    return _from_cmems(_open_netcdf(path, chunks=chunks), path)
+
+
+def _from_cmems(ds: xr.Dataset, path) -> xr.Dataset:
+    """:func:`read_cmems` of the file's opened dataset."""
+    ds = _standardise_coords(ds, path)
     if "depth" in ds.dims:
         ds = ds.isel(depth=int(np.argmin(np.abs(ds["depth"].values))), drop=True)
     notes: list[str] = []
@@ -659,7 +732,12 @@ def read_era5(path, *, chunks=None) -> xr.Dataset:
     they are when present. Wind comes from ``u10``/``v10`` (speed √(u² + v²), coming-from
     direction atan2(−u, −v)) or the wave model's ``wind``/``dwi``.
     """
-    ds = _standardise_coords(_open_netcdf(path, chunks=chunks), path)
+    return _from_era5(_open_netcdf(path, chunks=chunks), path)
+
+
+def _from_era5(ds: xr.Dataset, path) -> xr.Dataset:
+    """:func:`read_era5` of the file's opened dataset."""
+    ds = _standardise_coords(ds, path)
     notes: list[str] = []
     raw, names = _collect(ds, VARIABLE_MAP_ERA5, path, notes, _units_for(VARIABLE_MAP_ERA5))
     out = _assemble_waves(raw, names, path, notes)
@@ -744,9 +822,17 @@ def read_nora3(path, *, chunks=None) -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise DataFileError(f"metocean file '{path}': no such file")
+    if path.suffix.lower() in (".csv", ".txt"):
+        return _from_nora3(None, path)
+    return _from_nora3(_open_netcdf(path, chunks=chunks), path)
+
+
+def _from_nora3(ds: xr.Dataset | None, path) -> xr.Dataset:
+    """:func:`read_nora3` of the NetCDF file's opened dataset (``None``: read the CSV)."""
+    path = Path(path)
     notes: list[str] = []
     attrs = {}
-    if path.suffix.lower() in (".csv", ".txt"):
+    if ds is None:
         ds, units, positions = _read_nora3_csv(path)
         if not units:
             notes.append("CSV header has no units: NORA3 documented units (m, s, degree, m/s)")
@@ -756,7 +842,6 @@ def read_nora3(path, *, chunks=None) -> xr.Dataset:
         wave = next((v for k, v in positions.items() if "wave" in k.lower()), None)
         position = wave or next(iter(positions.values()), None)
     else:
-        ds = _open_netcdf(path, chunks=chunks)
         position = None
         if "longitude" in ds.variables and ds["longitude"].ndim == 0:
             position = (float(ds["longitude"]), float(ds["latitude"]))
@@ -804,7 +889,11 @@ def read_owm_panel(path, *, chunks=None) -> xr.Dataset:
         The standard metocean dataset as stored, checked: every standard variable present with
         its canonical unit, coordinates as the conventions require.
     """
-    ds = _open_netcdf(path, chunks=chunks)
+    return _from_owm_panel(_open_netcdf(path, chunks=chunks), path)
+
+
+def _from_owm_panel(ds: xr.Dataset, path) -> xr.Dataset:
+    """:func:`read_owm_panel` of the file's opened dataset."""
     found = ds.attrs.get("owm_panel_schema")
     if found != SCHEMA:
         raise _fail(path, f"global attribute owm_panel_schema is {found!r}; expected '{SCHEMA}'")
@@ -847,22 +936,51 @@ READER_MAPS = {
 }
 
 
+#: Format name → reader of a file's opened (raw) NetCDF dataset, ``(ds, path)``.
+_FROM_DATASET: dict[str, Callable[[xr.Dataset, Path], xr.Dataset]] = {
+    "owm_panel": _from_owm_panel,
+    "cmems": _from_cmems,
+    "era5": _from_era5,
+    "nora3": _from_nora3,
+}
+
+
+def _format_of(ds: xr.Dataset, path) -> str:
+    """Format of an opened NetCDF metocean file from its schema attribute and variable names."""
+    if "owm_panel_schema" in ds.attrs:
+        return "owm_panel"
+    names = set(ds.variables)
+    if "wind_speed" in names and "height" in ds.dims:
+        return "nora3"
+    for fmt in ("cmems", "era5", "nora3"):
+        if names & set(READER_MAPS[fmt]):
+            return fmt
+    raise _fail(path, f"has none of the known variables (variables {sorted(names)[:8]}); "
+                      f"expected CMEMS, ERA5, NORA3 or owm_panel names")  # fmt: skip
+
+
 def _detect_format(path) -> str:
     """Format of a metocean file from its suffix, schema attribute and variable names."""
     path = Path(path)
     if path.suffix.lower() in (".csv", ".txt"):
         return "nora3"
     with _open_netcdf(path) as ds:
-        if "owm_panel_schema" in ds.attrs:
-            return "owm_panel"
-        names = set(ds.variables)
-        if "wind_speed" in names and "height" in ds.dims:
-            return "nora3"
-        for fmt in ("cmems", "era5", "nora3"):
-            if names & set(READER_MAPS[fmt]):
-                return fmt
-    raise _fail(path, f"has none of the known variables (variables {sorted(names)[:8]}); "
-                      f"expected CMEMS, ERA5, NORA3 or owm_panel names")  # fmt: skip
+        return _format_of(ds, path)
+
+
+def _read_metocean(path: Path, format: str, chunks) -> xr.Dataset:
+    """One metocean file in standard variables; ``format="auto"`` detects the format from the
+    dataset the reader then uses (each file is opened once)."""
+    if format != "auto":
+        return READERS[format](path, chunks=chunks)
+    if path.suffix.lower() in (".csv", ".txt"):
+        return read_nora3(path, chunks=chunks)
+    ds = _open_netcdf(path, chunks=chunks)
+    try:
+        return _FROM_DATASET[_format_of(ds, path)](ds, path)
+    except BaseException:
+        ds.close()
+        raise
 
 
 # --------------------------------------------------------------------------------------------
@@ -950,18 +1068,66 @@ def _regrid(ds: xr.Dataset, latitude: np.ndarray, longitude: np.ndarray) -> xr.D
     return _from_components(out)
 
 
-def _valid_times(group: xr.Dataset, name: str) -> dict[str, np.ndarray]:
-    """Per primary variable of the group, a boolean per time stamp: it has a value somewhere."""
-    out = {}
-    for var in _PRIMARY[name]:
-        other = [d for d in group[var].dims if d != "time"]
-        valid = group[var].notnull().any(dim=other) if other else group[var].notnull()
-        out[var] = np.asarray(valid.values, dtype=bool)
-    return out
+#: Bytes of primary-variable values :func:`_valid_times` loads at once (several files' worth;
+#: 32 MiB: the open's peak memory stays within ~10 % of a blockwise reduction's).
+_VALID_BATCH = 32 * 2**20
 
 
-def _concat_group(parts: list[tuple[Path, xr.Dataset]], name: str):
-    """Concatenate in time the files that supply one group; return it and the file per time."""
+def _valid_mask(values: np.ndarray, time_axis: int) -> np.ndarray:
+    """Per time stamp: is any value not NaN (an array of another kind is never null)."""
+    if values.dtype.kind not in "fc":
+        return np.ones(values.shape[time_axis], dtype=bool)
+    others = tuple(k for k in range(values.ndim) if k != time_axis)
+    valid = ~np.isnan(values)
+    return valid.any(axis=others) if others else valid
+
+
+def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[str, np.ndarray]]:
+    """Per group and primary variable, a boolean per time stamp of the group's files (joined in
+    their order): the variable has a value somewhere at that time.
+
+    The files' primary variables are loaded together in batches of about 32 MiB (one dask
+    pass each, in this process) and reduced with numpy: a reduction graph per file and
+    variable would cost more than reading the values. A variable larger than a batch is
+    reduced block by block instead.
+    """
+    items = []  # (group, variable, file index, DataArray)
+    for name, datasets in groups.items():
+        for var in _PRIMARY[name]:
+            items.extend((name, var, i, ds[var]) for i, ds in enumerate(datasets))
+    found: dict[tuple, np.ndarray] = {}
+
+    def reduce(item, values):
+        found[item[:3]] = _valid_mask(np.asarray(values), item[3].dims.index("time"))
+
+    batch, size = [], 0
+    for item in [*items, None]:
+        nbytes = 0 if item is None else item[3].nbytes
+        if batch and (item is None or size + nbytes > _VALID_BATCH):
+            # threads in this process: never a distributed default scheduler's workers
+            values = dask.compute(*[it[3].data for it in batch], scheduler="threads",
+                                  optimize_graph=False)
+            for it, v in zip(batch, values, strict=True):
+                reduce(it, v)
+            batch, size = [], 0
+        if item is None:
+            break
+        if nbytes > _VALID_BATCH:  # too big to hold: reduced blockwise by dask
+            other = [d for d in item[3].dims if d != "time"]
+            valid = item[3].notnull().any(dim=other) if other else item[3].notnull()
+            with dask.config.set(scheduler="threads"):
+                found[item[:3]] = np.asarray(valid.values, dtype=bool)
+            continue
+        batch.append(item)
+        size += nbytes
+    return {name: {var: np.concatenate([found[name, var, i] for i in range(len(datasets))])
+                   for var in _PRIMARY[name]}
+            for name, datasets in groups.items()}
+
+
+def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
+    """The files that supply one group in time order, checked to join in time: no overlap, the
+    same grid."""
     parts = sorted(parts, key=lambda p: p[1]["time"].values[0])
     for (pa, a), (pb, b) in itertools.pairwise(parts):
         if b["time"].values[0] <= a["time"].values[-1]:
@@ -978,9 +1144,47 @@ def _concat_group(parts: list[tuple[Path, xr.Dataset]], name: str):
                     f"metocean files '{_name(pa)}' and '{_name(pb)}' give {name} on different "
                     f"'{dim}' coordinates; expected the same grid to join them in time"
                 )
+    return parts
+
+
+def _join_in_time(datasets: Sequence[xr.Dataset]) -> xr.Dataset:
+    """``xarray.concat(datasets, dim="time")`` of datasets already checked to share their
+    variables, dims and grid (:func:`_sort_parts`): each variable's arrays are joined directly
+    (one ``dask.array.concatenate``), without xarray's alignment and merging of every file
+    (4 s for 119 files). Anything else goes through ``xarray.concat``."""
+    first = datasets[0]
+    if len(datasets) == 1:
+        return first
+    names = list(first.data_vars)
+    regular = all(
+        list(d.data_vars) == names
+        and all(d[v].dims == first[v].dims and "time" in first[v].dims for v in names)
+        and all("time" not in c.dims for k, c in d.coords.items() if k != "time")
+        for d in datasets
+    )
+    if not regular:
+        return xr.concat(list(datasets), dim="time")
+    variables = {}
+    for v in names:
+        var = first[v].variable
+        arrays = [d[v].data for d in datasets]
+        axis = var.dims.index("time")
+        lazy = any(isinstance(a, dask.array.Array) for a in arrays)
+        joined = (dask.array.concatenate(arrays, axis=axis) if lazy
+                  else np.concatenate(arrays, axis=axis))
+        variables[v] = xr.Variable(var.dims, joined, var.attrs, encoding=var.encoding)
+    time = first["time"].variable
+    coords = {k: c.variable for k, c in first.coords.items() if k != "time"}
+    coords["time"] = xr.Variable("time", np.concatenate([d["time"].values for d in datasets]),
+                                 time.attrs, encoding=time.encoding)
+    return xr.Dataset(variables, coords=coords, attrs=first.attrs)
+
+
+def _concat_group(parts: list[tuple[Path, xr.Dataset]], name: str):
+    """Concatenate in time the files that supply one group; return it and the file per time."""
+    parts = _sort_parts(parts, name)
     files = np.concatenate([np.full(p[1].sizes["time"], i) for i, p in enumerate(parts)])
-    data = parts[0][1] if len(parts) == 1 else xr.concat([p[1] for p in parts], dim="time")
-    return data, files, [p[0] for p in parts]
+    return _join_in_time([p[1] for p in parts]), files, [p[0] for p in parts]
 
 
 def _check_gaps(times, valid, files, paths, variable: str, max_gap: pd.Timedelta) -> None:
@@ -1011,7 +1215,9 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
     Parameters
     ----------
     paths : str, path-like or sequence of them
-        Metocean files: CMEMS, ERA5, NORA3 (CSV or NetCDF) or the project's own schema.
+        Metocean files: CMEMS, ERA5, NORA3 (CSV or NetCDF) or the project's own schema. The
+        NetCDF files' headers are first checked together in one child process
+        (:func:`probe_netcdf`); each file is then opened once.
     format : {"auto", "owm_panel", "cmems", "era5", "nora3"}, default "auto"
         Format of every file; ``"auto"`` detects each file's format from its suffix, its
         ``owm_panel_schema`` attribute and its variable names.
@@ -1073,23 +1279,39 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
         raise InputError(f"fill variable '{unknown[0]}'; expected one of "
                          f"{', '.join(STANDARD_VARIABLES)}")  # fmt: skip
 
-    opened = []
-    for path in paths:
-        fmt = _detect_format(path) if format == "auto" else format
-        opened.append((path, READERS[fmt](path, chunks=chunks)))
+    # the crash guard of every NetCDF file in one child process, not one per file (the
+    # readers then find the results cached and raise, in the order of the files)
+    _probe_many([p for p in paths if p.suffix.lower() not in (".csv", ".txt")])
+    opened = [(path, _read_metocean(path, format, chunks)) for path in paths]
 
-    groups = {}
+    # files per group in time order; the first group whose files do not join stops here, and
+    # its error is raised after the gaps of the groups before it were checked (as one by one)
+    joined: list[tuple[str, object]] = []
     for name, variables in GROUPS.items():
         parts = [(p, d[list(variables)].assign_attrs(d.attrs)) for p, d in opened
                  if all(v in d for v in variables)]  # fmt: skip
         if not parts:
             continue
+        try:
+            joined.append((name, _sort_parts(parts, name)))
+        except DataFileError as exc:
+            joined.append((name, exc))
+            break
+    # the valid time stamps of every group, all files read in one pass
+    masks = _valid_times({name: [d for _, d in parts] for name, parts in joined
+                          if not isinstance(parts, Exception)})
+    groups = {}
+    for name, parts in joined:
+        if isinstance(parts, Exception):
+            raise parts
         data, files, part_paths = _concat_group(parts, name)
-        per_variable = _valid_times(data, name)
+        per_variable = masks[name]
         for variable, valid in per_variable.items():
             _check_gaps(data["time"].values, valid, files, part_paths, variable, max_gap)
         valid = np.logical_and.reduce(list(per_variable.values()))
-        groups[name] = (data.isel(time=np.flatnonzero(valid)), data, part_paths)
+        # all valid (the usual case): no fancy index, which adds a layer per block to the graph
+        kept = data if valid.all() else data.isel(time=np.flatnonzero(valid))
+        groups[name] = (kept, data, part_paths)
     if "waves" not in groups:
         raise DataFileError(
             f"metocean files {', '.join(_name(p) for p in paths)}: none gives wave heights; "
@@ -1509,19 +1731,20 @@ def _stack_layers(slab: xr.Dataset, names: Sequence[str], lead: Sequence[str], *
     per = columns[0][1].shape[1]
     layer_names = _component_names(names)
     values = dict(columns)
-    layers = {}
+    # written in place into the row-major stack; member layers stay adjacent per variable
+    stack = np.empty((columns[0][1].shape[0], len(layer_names), per), dtype=dtype)
+    column = {k: stack[:, j] for j, k in enumerate(layer_names)}
     for name in names:
         if name in _DIRECTIONS:
             rad = np.radians(values[name])
-            layers[f"{name}__sin"], layers[f"{name}__cos"] = np.sin(rad), np.cos(rad)
+            np.sin(rad, out=column[f"{name}__sin"])
+            np.cos(rad, out=column[f"{name}__cos"])
         elif name == "current_speed":
             rad = np.radians(values["current_dir"])
-            layers["current__u"] = values["current_speed"] * np.sin(rad)
-            layers["current__v"] = values["current_speed"] * np.cos(rad)
+            np.multiply(values["current_speed"], np.sin(rad), out=column["current__u"])
+            np.multiply(values["current_speed"], np.cos(rad), out=column["current__v"])
         elif name != "current_dir":
-            layers[name] = values[name]
-    # one pass writing the row-major stack; member layers stay adjacent per variable
-    stack = np.stack([layers[k] for k in layer_names], axis=1).astype(dtype, copy=False)
+            column[name][...] = values[name]
     stack = stack.reshape(stack.shape[0], len(layer_names) * per)
     return stack, layer_names
 
@@ -1539,76 +1762,9 @@ def _component_names(names: Sequence[str]) -> list[str]:
     return out
 
 
-def _stencil_bad(stack, shape) -> np.ndarray:
-    """Per base cell: does its 2ᵈ interpolation stencil hold a NaN somewhere?"""
-    n_axes = len(shape)
-    strides = [int(np.prod(shape[a + 1 :])) for a in range(n_axes)]
-    step = [s if shape[a] > 1 else 0 for a, s in enumerate(strides)]
-    n_base = stack.shape[0] - sum(step)
-    bad = np.isnan(stack).any(axis=1)
-    out = bad[:n_base].copy()
-    for offset in {sum(s for s, bit in zip(step, bits, strict=True) if bit)
-                   for bits in np.ndindex(*([2] * n_axes))} - {0}:  # fmt: skip
-        out |= bad[offset : offset + n_base]
-    return out
-
-
-def _multilinear(stack, shape, index, weight, *, block=1 << 14, stencil_bad=None) -> np.ndarray:
-    """Interpolate every layer of ``stack`` at the points given per axis by (index, weight).
-
-    ``stack`` is the (n_cells, n_layers) C-ordered grid of ``shape`` (one entry per axis);
-    each point reads its 2ᵈ corner cells through one strided view, so one gather fetches all
-    layers of all corners. Corners whose value is NaN are dropped and the weights of the
-    others renormalised; a point with no valid corner is NaN.
-    """
-    n_axes = len(shape)
-    n_layers = stack.shape[1]
-    strides = [int(np.prod(shape[a + 1 :])) for a in range(n_axes)]
-    step = [s if shape[a] > 1 else 0 for a, s in enumerate(strides)]  # single-node axis
-    reach = sum(step)
-    n_base = stack.shape[0] - reach
-    item = stack.itemsize
-    corners = as_strided(
-        stack,
-        shape=(n_base, *([2] * n_axes), n_layers),
-        strides=(n_layers * item, *[s * n_layers * item for s in step], item),
-        writeable=False,
-    )
-    # cells whose 2ᵈ stencil holds a NaN somewhere: only their points need renormalising
-    if stencil_bad is None:
-        stencil_bad = _stencil_bad(stack, shape)
-    any_bad = bool(stencil_bad.any())
-    n_points = index[0].size
-    out = np.empty((n_points, n_layers))
-    for start in range(0, n_points, block):
-        sl = slice(start, min(start + block, n_points))
-        base = index[0][sl] * strides[0]
-        for a in range(1, n_axes):
-            base = base + index[a][sl] * strides[a]
-        # corner weights, corner c = Σ bitₐ·2^(d−1−a) as in the strided view
-        w = np.ones((base.size, 1))
-        for a in range(n_axes):
-            wa = weight[a][sl][:, None]
-            w = np.stack([w * (1.0 - wa), w * wa], axis=2).reshape(base.size, -1)
-        w = w.astype(stack.dtype, copy=False)
-        values = corners[base].reshape(base.size, -1, n_layers)
-        part = out[sl]
-        part[:] = np.einsum("pc,pck->pk", w, values)
-        rough = np.flatnonzero(stencil_bad[base]) if any_bad else ()
-        if len(rough):
-            v = values[rough]
-            valid = ~np.isnan(v)
-            num = np.einsum("pc,pck->pk", w[rough], np.where(valid, v, 0.0))
-            den = np.einsum("pc,pck->pk", w[rough], valid.astype(np.float64))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                part[rough] = np.where(den > 0, num / den, np.nan)
-    return out
-
-
 _DERIVED = ("hs", "depth")
-# Interpolation layers are gathered in float32: half the memory traffic of the hot path, and a
-# relative rounding of 6e-8, far below the precision of any metocean source (weights and sums
-# stay float64).
+# Interpolation layers stay float64: float32 would halve the gather's memory traffic (~0.1 s per
+# million points) but moves a value that sits exactly on a limit (0.6 m becomes 0.60000002 m).
 _LAYER_DTYPE = np.float64
 
 
@@ -1706,14 +1862,15 @@ class Sampler:
             times, lon, lat = window
             self._check(times, lon, lat)
             for (dim, coord), x in zip(coords, (times, lat, lon), strict=False):
-                i, _ = _axis_weights(coord, x)
-                sel[dim] = slice(int(i.min()), min(int(i.max()) + 2, coord.size))
+                # the slab's bounds follow from the extreme points alone
+                i, _ = _axis_weights(coord, np.array([x.min(), x.max()]))
+                sel[dim] = slice(int(i[0]), min(int(i[1]) + 2, coord.size))
         self.coords = [(dim, coord[sel.get(dim, slice(None))]) for dim, coord in coords]
         self.shape = [c.size for _, c in self.coords]
         slab = metocean[needed].isel(sel).compute()
         self.stack, self.layer_names = _stack_layers(slab, needed, [d for d, _ in self.coords],
                                                      dtype=_LAYER_DTYPE)  # fmt: skip
-        self.stencil_bad = _stencil_bad(self.stack, self.shape)
+        self.stencil_bad = grids.stencil_has_nan(self.stack, self.shape)
 
     def _check(self, times, lon, lat):
         if self.gridded and (lon is None or lat is None):
@@ -1739,10 +1896,10 @@ class Sampler:
             i, w = _axis_weights(coord, x)
             index.append(i)
             weight.append(w)
-        values = _multilinear(self.stack, self.shape, index, weight,
+        values = grids.multilinear(self.stack, self.shape, index, weight,
                               stencil_bad=self.stencil_bad)  # fmt: skip
         per = 1 if member is None else member
-        layers = {name: values[:, k * per : (k + 1) * per].T
+        layers = {name: values[k * per : (k + 1) * per]
                   for k, name in enumerate(self.layer_names)}  # fmt: skip
         out = {}
         for var in self.needed:
@@ -1758,7 +1915,7 @@ class Sampler:
             out["hs"] = np.hypot(out["hs_sea"], out["hs_swell"])
         if self.bathymetry is not None:
             out["depth"] = still_water_depth(self.bathymetry, lon, lat) + out["water_level"]
-        # own contiguous arrays, not views into the (points × layers) work buffer
+        # the layers are contiguous rows of the (layers × points) buffer: no copy
         return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
                 for name in names}  # fmt: skip
 
@@ -1820,7 +1977,7 @@ def still_water_depth(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:
         shape.append(hi - lo)
     grid = -np.asarray(bathymetry["elevation"].isel(sel).transpose(*_SPATIAL).values,
                        dtype=np.float64)  # fmt: skip
-    return _multilinear(grid.reshape(-1, 1), shape, index, weight)[:, 0]
+    return grids.multilinear(grid.reshape(-1, 1), shape, index, weight)[0]
 
 
 def land_crossings(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:

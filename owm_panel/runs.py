@@ -5,8 +5,9 @@ metocean times it covers, so the metocean files are opened lazily (xarray + dask
 loads just its slab: peak memory does not grow with the length of the hindcast. Every chunk is
 simulated exactly as :meth:`owm_panel.scenario.Scenario.run` simulates the whole period (trips
 are independent of each other), written to a part file in a temporary folder beside the output,
-and the parts are assembled into the output file at the end through a temporary name and
-``os.replace``. An interrupted run leaves no file at the output path; its completed parts are
+and the parts are joined into the output file as they complete (in chunk order, while the
+other chunks run) under a temporary name, moved to the output path by ``os.replace`` at the
+end. An interrupted run leaves no file at the output path; its completed parts are
 kept, and ``resume=True`` reuses them — the result is identical to an uninterrupted run.
 
 The chunks may run on a ``dask.distributed`` cluster. The response engines (RAO tables and the
@@ -37,13 +38,14 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import __version__, metocean, vessel
+from . import __version__, metocean, vessel, windows
 from .errors import DataFileError, InputError, ScenarioError
 from .route import GEOD
 from .scenario import Scenario, _keys, write_groups
 
 __all__ = [
     "Site",
+    "check_out",
     "farm_sites",
     "local_cluster",
     "open_inputs",
@@ -55,7 +57,7 @@ __all__ = [
 ]
 
 #: Format of the folder of parts (a change makes older parts unusable for ``resume``).
-PARTS_FORMAT = "owm_panel-parts/1"
+PARTS_FORMAT = "owm_panel-parts/2"
 
 _LON_COLUMNS = ("longitude", "lon", "long", "x")
 _LAT_COLUMNS = ("latitude", "lat", "y")
@@ -243,8 +245,9 @@ def _slab(met: xr.Dataset, t0, t1) -> xr.Dataset:
     lo = max(int(np.searchsorted(times, t0, side="right")) - 2, 0)
     hi = min(int(np.searchsorted(times, t1, side="left")) + 2, times.size)
     # read here, in this process: with a distributed client as dask's default scheduler the
-    # read would go to the workers, which need not see the files
-    return met.isel(time=slice(lo, hi)).load(scheduler="threads")
+    # read would go to the workers, which need not see the files (synchronously: ~15 % less
+    # CPU than a thread pool for these few blocks, whose reads take a lock anyway)
+    return met.isel(time=slice(lo, hi)).load(scheduler="sync")
 
 
 # --------------------------------------------------------------------------------------------
@@ -297,11 +300,26 @@ def _stack(parts: list[tuple[str, xr.Dataset]], dim: str) -> xr.Dataset:
     return out.assign_coords({dim: [name for name, _ in parts]})
 
 
+def _site_coords(ds: xr.Dataset, positions) -> xr.Dataset:
+    """Add the turbines' positions along ``site``: ``site_lon``, ``site_lat`` [°E, °N]."""
+    if "site" not in ds.dims or not positions:
+        return ds
+    names = [str(n) for n in ds["site"].values]
+    return ds.assign_coords(
+        site_lon=("site", [positions[n][0] for n in names],
+                  {"long_name": "longitude of the site (turbine)", "units": "degrees_east"}),
+        site_lat=("site", [positions[n][1] for n in names],
+                  {"long_name": "latitude of the site (turbine)", "units": "degrees_north"}))
+
+
 def _run_chunk(job: _Job, units, met, bathy, engines, *, scenario_text, window_grid,
-               keep_steps):
-    """Simulate every (vessel, site) of one chunk; return (trips, grid) of the chunk."""
+               keep_steps, rao_ranges=None, site_positions=None):
+    """Simulate every (vessel, site) of one chunk; return (trips, grid) of the chunk, the
+    trips' attribute :data:`_NOTES_ATTR` holding what the run's warnings count
+    (:func:`_note_stats` per vessel and site, as JSON)."""
     by_vessel = []
     grids_v = []
+    stats = []
     for vname, sites in units:
         eng = engines[vname]
         per_site, grid_site = [], []
@@ -310,17 +328,114 @@ def _run_chunk(job: _Job, units, met, bathy, engines, *, scenario_text, window_g
                              end=pd.Timestamp(job.last_day).date())
             trips, grid = _simulate(chunk_sc, met, bathy, eng, chunk_sc.departures(),
                                     scenario_text=scenario_text, window_grid=window_grid)
+            # counted here, where every step is still there (also for --trips-only)
+            stats.append(_note_stats(trips, (rao_ranges or {}).get(vname), site=sname,
+                                     vessel=vname))
             if not keep_steps:
                 trips = trips.drop_dims("step")
             per_site.append((sname, trips))
             grid_site.append((sname, grid))
-        by_vessel.append((vname, _stack(per_site, "site")))
+        by_vessel.append((vname, _site_coords(_stack(per_site, "site"), site_positions)))
         if window_grid:
-            grids_v.append((vname, _stack(grid_site, "site")))
+            grids_v.append((vname, _site_coords(_stack(grid_site, "site"), site_positions)))
     trips = _stack(by_vessel, "vessel")
     trips = trips.assign_coords(trip=trips["trip"].values + job.trip_offset)
+    trips.attrs[_NOTES_ATTR] = json.dumps(stats)
     grid = _stack(grids_v, "vessel") if window_grid else None
     return trips, grid
+
+
+# --------------------------------------------------------------------------------------------
+# the warnings of a run (unknown trips, clamped states), counted chunk by chunk
+# --------------------------------------------------------------------------------------------
+
+#: Attribute of a part file holding its :func:`_note_stats` (never in the assembled output).
+_NOTES_ATTR = "owm_panel_note_stats"
+_CAUSES = (("depth", "depth", "depth", "m"),
+           ("speed", "speed_through_water", "speed through the water", "m/s"))
+
+
+def _rao_ranges(rao: xr.Dataset) -> dict:
+    """The depth and speed ranges of an RAO table, as :func:`windows.data_notes` reads them."""
+    return {"depth": (float(rao["depth"].min()), float(rao["depth"].max())),
+            "speed": (float(rao["speed"].min()), float(rao["speed"].max()))}
+
+
+def _note_stats(trips: xr.Dataset, ranges, *, site: str, vessel: str) -> dict:
+    """What :func:`owm_panel.windows.data_notes` counts, for the trips of one vessel at one
+    site over one chunk, as numbers that add up over chunks (JSON-able).
+
+    Returns
+    -------
+    dict
+        ``trips`` and ``unknown`` counts; ``first``: the first unknown trip as [departure (ns
+        since 1970), the words of ``data_notes`` after its time stamp, site, vessel] or None;
+        ``at_sea`` and ``clamped`` state counts; ``causes``: per ``depth``/``speed``, [states,
+        lowest, highest value] outside the RAO table.
+    """
+    unknown = np.asarray(trips["unknown"].values, dtype=bool)
+    out = {"trips": int(unknown.size), "unknown": int(unknown.sum()), "first": None,
+           "at_sea": 0, "clamped": 0, "causes": {}, "vessel": vessel}
+    if unknown.any():
+        k = int(np.flatnonzero(unknown)[0])
+        departure = np.datetime64(trips["departure"].values[k], "ns").astype(np.int64)
+        why = f": {windows._unknown_words(trips, k)}" if "unknown_phase" in trips else ""
+        out["first"] = [int(departure), why, site, vessel]
+    if "rao_clamped" in trips and "phase" in trips:
+        clamped = np.asarray(trips["rao_clamped"].values, dtype=bool)
+        at_sea = np.broadcast_to((trips["phase"] >= 0).values, clamped.shape)
+        hit = clamped & at_sea
+        out["at_sea"], out["clamped"] = int(at_sea.sum()), int(hit.sum())
+        if hit.any() and ranges is not None:
+            for key, variable, _, _ in _CAUSES:
+                value = np.asarray(trips[variable].values, dtype=float)
+                lo, hi = ranges[key]
+                outside = hit & ((value < lo) | (value > hi))
+                if outside.any():
+                    seen = value[outside]
+                    out["causes"][key] = [int(outside.sum()), float(seen.min()),
+                                          float(seen.max())]
+    return out
+
+
+def _notes(stats: list[dict], rao_ranges: dict, *, farm: bool, fleet: bool) -> list[str]:
+    """The warnings of :func:`owm_panel.windows.data_notes` from the stats of every chunk,
+    vessel and site (the same lines for a single site and vessel; for farms and fleets the
+    first unknown trip names its site and vessel, and causes of a fleet their vessel)."""
+    notes = []
+    total = sum(s["trips"] for s in stats)
+    unknown = sum(s["unknown"] for s in stats)
+    if unknown:
+        firsts = [s["first"] for s in stats if s["first"] is not None]
+        departure, why, site, vname = min(firsts, key=lambda f: f[0])  # stable: unit order
+        stamp = np.datetime_as_string(np.datetime64(departure, "ns").astype("datetime64[m]"),
+                                      unit="m").replace("T", " ")
+        where = ", ".join(([f"site {site}"] if farm else [])
+                          + ([f"vessel {vname}"] if fleet else []))
+        where = f" ({where})" if where else ""
+        notes.append(f"{unknown} of {total} trips unknown (no data; never counted feasible), "
+                     f"first {stamp}{where}{why}")
+    hit = sum(s["clamped"] for s in stats)
+    at_sea = sum(s["at_sea"] for s in stats)
+    if hit:
+        causes = []
+        for vname, ranges in rao_ranges.items():
+            for key, _, name, unit in _CAUSES:
+                found = [s["causes"][key] for s in stats
+                         if s["vessel"] == vname and key in s["causes"]]
+                if not found:
+                    continue
+                lo, hi = ranges[key]
+                count = sum(f[0] for f in found)
+                seen_lo, seen_hi = min(f[1] for f in found), max(f[2] for f in found)
+                causes.append(f"{f'vessel {vname}: ' if fleet else ''}{name} {seen_lo:.2f}–"
+                              f"{seen_hi:.2f} {unit}, table {lo:.2f}–{hi:.2f} {unit}: "
+                              f"{count} states")
+        share = 100.0 * hit / max(at_sea, 1)
+        why = f" ({'; '.join(causes)})" if causes else ""
+        notes.append(f"{hit} of {at_sea} states at sea ({share:.0f} %) lie outside the RAO "
+                     f"table{why} and were clamped to its edge (rao_clamped)")
+    return notes
 
 
 def _store(parts: Path, index: int, result):
@@ -342,10 +457,12 @@ def _task(job, units, met, bathy, engines, options):
 
 def _task_files(job, units, met, bathy, engines, options, period, parts):
     """A task on a worker that sees the client's files: it reads its own slab of the (lazy)
-    metocean dataset and writes its own part; only the chunk index goes back."""
+    metocean dataset and writes its own part; the result goes back too (a few hundred kB),
+    so that the client joins it without reading the part again."""
     slab = _slab(met, *period)
-    _store(parts, job.index, _run_chunk(job, units, slab, bathy, engines, **options))
-    return job.index, None
+    result = _run_chunk(job, units, slab, bathy, engines, **options)
+    _store(parts, job.index, result)
+    return job.index, result
 
 
 # --------------------------------------------------------------------------------------------
@@ -427,7 +544,8 @@ def _period(scenario: Scenario, job: _Job):
 
 def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=None,
                 progress: Callable[[int, int], None] | None = None, window_grid=True,
-                keep_steps=True, shared_files=None) -> Path:
+                keep_steps=True, shared_files=None,
+                notes: Callable[[str], None] | None = None) -> Path:
     """Simulate a scenario chunk by chunk and write its results file, atomically.
 
     Parameters
@@ -455,6 +573,11 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
         With a client: the workers see this machine's files (the metocean files and the
         folder of ``out``), so they read their own slabs and write their own parts. Default:
         ``True`` when every worker runs on this machine, else this process reads and writes.
+    notes : callable, optional
+        ``notes(line)`` once per warning about states not judged as usual, after ``out`` is
+        written: unknown trips and states clamped to the edge of the RAO table, in the words of
+        :func:`owm_panel.windows.data_notes` (counted over every chunk, vessel and site, also
+        with ``keep_steps=False``).
 
     Returns
     -------
@@ -462,6 +585,7 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
         ``out``.
     """
     out = Path(out)
+    check_out(out)  # before any computation, not after an hour of it
     if not (isinstance(chunk_days, int | np.integer) and chunk_days >= 1):
         raise InputError(f"chunk_days = {chunk_days!r}; expected a whole number of days ≥ 1")
     scenario.validate(source=scenario.title)
@@ -475,6 +599,11 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
             if sname:
                 sc.validate(source=f"{scenario.title}, site {sname}")
 
+    # the crash guard of every input file (metocean, bathymetry, RAOs) in one child process;
+    # each reader then raises, where it opens its file, from the cached result
+    metocean._probe_many([*(scenario.path(p) for p in scenario.metocean),
+                          scenario.path(scenario.bathymetry),
+                          *(sites[0][1].path(sites[0][1].vessel) for _, sites in units)])
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(int(chunk_days) + 2, 31))
@@ -490,11 +619,12 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     deps = scenario.departures()
     metocean.check_period(met, np.datetime64(deps[0]), np.datetime64(deps[-1])
                           + np.timedelta64(int(scenario.max_time_at_sea_hours * 3600), "s"))
-    engines = {}
+    engines, rao_ranges = {}, {}
     for vname, sites in units:
         sc = sites[0][1]
         rao = vessel.read_rao(sc.path(sc.vessel))
         engines[vname] = sc.make_engine(rao)
+        rao_ranges[vname] = _rao_ranges(rao)
     # only now, every input checked: the folder of parts (a user error above leaves none)
     fingerprint = _fingerprint(scenario, chunk_days=int(chunk_days), window_grid=window_grid,
                                keep_steps=keep_steps)
@@ -503,29 +633,68 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     jobs = _chunks(scenario, int(chunk_days))
     todo = [j for j in jobs if j.index not in done]
     options = {"scenario_text": scenario.to_toml(), "window_grid": bool(window_grid),
-               "keep_steps": bool(keep_steps)}
+               "keep_steps": bool(keep_steps), "rao_ranges": rao_ranges,
+               "site_positions": {s.name: (s.lon, s.lat) for s in farm_sites(scenario) or []}}
     count = len(jobs) - len(todo)
     if progress is not None:
         progress(count, len(jobs))
 
-    if client is None:
-        for job in todo:
-            slab = _slab(met, *_period(scenario, job))
-            _store(parts, job.index, _run_chunk(job, units, slab, bathy, engines, **options))
-            count += 1
-            if progress is not None:
-                progress(count, len(jobs))
-    else:
-        if shared_files is None:
-            shared_files = _is_local(client)
-        count = _run_distributed(client, todo, units, met, bathy, engines, options, parts,
-                                 scenario=scenario, progress=progress, count=count,
-                                 total=len(jobs), shared_files=bool(shared_files))
-    with dask.config.set(scheduler="threads"):
-        _assemble(out, [parts / f"chunk-{j.index:05d}.nc" for j in jobs],
-                  window_grid=window_grid)
+    assembly = _Assembly(out, [parts / f"chunk-{j.index:05d}.nc" for j in jobs],
+                         window_grid=window_grid)
+    finished = set(done)
+
+    def stored(index, result=None):
+        finished.add(index)
+        assembly.advance(finished, index=index, result=result)
+
+    try:
+        assembly.advance(finished)
+        if client is None:
+            for job in todo:
+                slab = _slab(met, *_period(scenario, job))
+                result = _run_chunk(job, units, slab, bathy, engines, **options)
+                _store(parts, job.index, result)
+                stored(job.index, result)
+                count += 1
+                if progress is not None:
+                    progress(count, len(jobs))
+        else:
+            if shared_files is None:
+                shared_files = _is_local(client)
+            count = _run_distributed(client, todo, units, met, bathy, engines, options, parts,
+                                     scenario=scenario, progress=progress, count=count,
+                                     total=len(jobs), shared_files=bool(shared_files),
+                                     stored=stored)
+        stats = assembly.finish()
+    except BaseException:
+        assembly.abort()
+        raise
     shutil.rmtree(parts, ignore_errors=True)
+    if notes is not None:
+        for line in _notes(stats, rao_ranges, farm=units[0][1][0][0] != "",
+                           fleet=units[0][0] != ""):
+            notes(line)
     return out
+
+
+def check_out(path) -> None:
+    """Raise :class:`DataFileError` if ``path`` cannot become a results file (a folder, under a
+    file, in a folder that is not writable), without creating anything.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output file; folders missing on the way are created when it is written.
+    """
+    path = Path(path)
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    why = ("is a folder" if path.is_dir() else f"'{parent}' is not a folder" if not parent.is_dir()
+           else f"folder '{parent}' is not writable" if not os.access(parent, os.W_OK) else None)
+    if why:
+        raise DataFileError(f"output file '{path}': cannot be written ({why}); expected a "
+                            "writable file path")
 
 
 def local_cluster(n_workers=2):
@@ -540,15 +709,19 @@ def local_cluster(n_workers=2):
     -----
     The nannies' default ``MALLOC_TRIM_THRESHOLD_=65536`` is left out: setting it turns off
     glibc's dynamic mmap threshold, so every large numpy temporary is mapped and unmapped afresh
-    (page faults on each); the chunks then ran ~1.5× slower than in a plain process.
+    (page faults on each); the chunks then ran ~1.5× slower than in a plain process. The
+    workers' statistical profiler (a stack sample every 10 ms, ~6 % of a worker's CPU here) is
+    off, and each worker imports this module when it starts (as this process has), not in its
+    first task.
     """
     from distributed import LocalCluster
 
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                          "distributed.worker.profile.enabled": False}):
         return LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
-                            dashboard_address=None)
+                            dashboard_address=None, preload=["owm_panel.runs"])
 
 
 def _is_local(client) -> bool:
@@ -567,8 +740,9 @@ def _is_local(client) -> bool:
 
 
 def _run_distributed(client, todo, units, met, bathy, engines, options, parts, *, scenario,
-                     progress, count, total, shared_files):
-    """Submit the chunks, a bounded number in flight; store each result as it arrives.
+                     progress, count, total, shared_files, stored):
+    """Submit the chunks, a bounded number in flight; store each result as it arrives and
+    call ``stored(index, result)`` once its part is written.
 
     With ``shared_files`` the workers read their slabs from the lazily opened metocean dataset
     and write their parts themselves (this process only schedules); otherwise this process
@@ -611,11 +785,13 @@ def _run_distributed(client, todo, units, met, bathy, engines, options, parts, *
             if slab is not None:
                 slab.release()
                 _store(parts, index, result)
+            # the next chunk goes out before this process joins the part: workers never wait
+            if pending:
+                submit()
+            stored(index, result)
             count += 1
             if progress is not None:
                 progress(count, total)
-            if pending:
-                submit()
     finally:
         if live:
             client.cancel([x for pair in live for x in pair if x is not None])
@@ -650,42 +826,100 @@ def _raw(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def _assemble(out: Path, files: list[Path], *, window_grid: bool):
-    """Join the parts along ``trip`` (the grids along ``date``) into ``out``, one part at a
-    time: the first part is written by xarray with the joined dim unlimited, each further part
-    is appended into the variables' slices with netCDF4 (peak memory: one part)."""
-    import netCDF4
+class _Assembly:
+    """The output file, joined from the parts as they complete, in chunk order.
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    os.close(fd)
-    groups = [("/", "trip")] + ([("windows", "date")] if window_grid else [])
-    try:
-        for i, (group, dim) in enumerate(groups):
-            name = None if group == "/" else group
-            with xr.open_dataset(files[0], group=name, decode_timedelta=False) as first:
+    The parts are joined along ``trip`` (the grids along ``date``) one at a time: the first
+    part is written by xarray with the joined dim unlimited, each further part is appended
+    into the variables' slices with netCDF4 (peak memory: one part). Appending while the
+    other chunks still run (on a cluster: while the workers compute) leaves only the parts
+    that complete last to join at the end. The file has a temporary name until
+    :meth:`finish` moves it to ``out``; :meth:`abort` removes it.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The results file.
+    files : list of pathlib.Path
+        Every part, in chunk order (part ``i`` is chunk ``i``).
+    window_grid : bool
+        The parts have a ``windows`` group.
+    """
+
+    def __init__(self, out: Path, files: list[Path], *, window_grid: bool):
+        self.out, self.files = out, files
+        self.groups = [(None, "trip")] + ([("windows", "date")] if window_grid else [])
+        self.next, self.offsets, self.stats, self.tmp = 0, {}, [], None
+        self.held: dict[int, tuple] = {}
+
+    def advance(self, done, *, index=None, result=None) -> None:
+        """Join the parts of ``done`` (chunk indices) that follow the parts joined so far.
+
+        ``result``, the (trips, grid) of chunk ``index`` just stored, is joined from memory
+        instead of being read back from its part (kept until its turn: at most the chunks in
+        flight)."""
+        if result is not None and index >= self.next:
+            self.held[index] = result
+        # a local file lock, not a distributed client's (the default scheduler on a cluster)
+        with dask.config.set(scheduler="threads"):
+            while self.next < len(self.files) and self.next in done:
+                held = self.held.pop(self.next, None)
+                if self.next == 0:
+                    self._first(self.files[0])
+                else:
+                    self._append(self.files[self.next], held)
+                self.next += 1
+
+    def finish(self) -> list[dict]:
+        """Join the remaining parts, move the file to ``out``; the parts' :func:`_note_stats`
+        (their attribute, left out of ``out``)."""
+        self.advance(range(len(self.files)))
+        os.replace(self.tmp, self.out)
+        self.tmp = None
+        return self.stats
+
+    def abort(self) -> None:
+        """Remove the temporary file (the parts stay, for ``resume``)."""
+        if self.tmp is not None:
+            Path(self.tmp).unlink(missing_ok=True)
+            self.tmp = None
+
+    def _first(self, path: Path) -> None:
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        fd, self.tmp = tempfile.mkstemp(dir=self.out.parent, prefix=f".{self.out.name}.",
+                                        suffix=".tmp")
+        os.close(fd)
+        for i, (name, dim) in enumerate(self.groups):
+            with xr.open_dataset(path, group=name, decode_timedelta=False) as first:
                 first.load()
-                first.to_netcdf(tmp, mode="w" if i == 0 else "a", group=name,
+                if name is None:
+                    self.stats.extend(json.loads(first.attrs.pop(_NOTES_ATTR, "[]")))
+                first.to_netcdf(self.tmp, mode="w" if i == 0 else "a", group=name,
                                 encoding=_encoding(first), unlimited_dims=(dim,))
-                offset = first.sizes[dim]
-            with netCDF4.Dataset(tmp, "a") as nc:
+                self.offsets[name] = first.sizes[dim]
+
+    def _append(self, path: Path, held=None) -> None:
+        import contextlib
+
+        import netCDF4
+
+        with netCDF4.Dataset(self.tmp, "a") as nc:
+            for g, (name, dim) in enumerate(self.groups):
                 target = nc if name is None else nc.groups[name]
                 target.set_auto_maskandscale(False)  # values arrive encoded already
-                for f in files[1:]:
-                    with xr.open_dataset(f, group=name, decode_timedelta=False) as part:
-                        part.load()
-                        n = part.sizes[dim]
-                        for k, v in part.variables.items():
-                            if dim not in v.dims:
-                                continue
-                            index = tuple(slice(offset, offset + n) if d == dim else slice(None)
-                                          for d in v.dims)
-                            target.variables[k][index] = _raw(v.values)
-                        offset += n
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+                with (contextlib.nullcontext(held[g]) if held is not None else
+                      xr.open_dataset(path, group=name, decode_timedelta=False)) as part:
+                    part.load()
+                    if name is None:
+                        self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
+                    offset, n = self.offsets[name], part.sizes[dim]
+                    for k, v in part.variables.items():
+                        if dim not in v.dims:
+                            continue
+                        index = tuple(slice(offset, offset + n) if d == dim else slice(None)
+                                      for d in v.dims)
+                        target.variables[k][index] = _raw(v.values)
+                    self.offsets[name] = offset + n
 
 
 # --------------------------------------------------------------------------------------------

@@ -482,8 +482,10 @@ class Scenario(param.Parameterized):
         """Per-trip criteria, plus the time at sea: with adapted speeds a trip may come back
         later than planned, and one longer than ``max_time_at_sea_hours`` is not feasible."""
         ev = windows.evaluate_trips(trips, self.criteria())
-        steps = (trips["time"] - trips["departure"]).where(trips["phase"] >= 0)
-        hours = steps.max("step") / np.timedelta64(1, "h")
+        # in float hours: xarray's max of a timedelta array with NaT (the padding after an
+        # adapted trip's return) is NaT, which would hide every trip longer than allowed
+        hours = ((trips["time"] - trips["departure"]) / np.timedelta64(1, "h")).where(
+            trips["phase"] >= 0).max("step")
         ev["time_at_sea"] = hours.astype(float)
         ev["time_at_sea"].attrs.update(long_name="time from departure to the return", units="h")
         over = ev["time_at_sea"] > self.max_time_at_sea_hours + 1e-9

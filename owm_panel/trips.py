@@ -168,7 +168,8 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
     res = _evaluate_points(met, bathymetry, eng, times[first], *(k[first] for k in kin),
                            measure=measure, msi_channel=msi_channel, spreading=spreading,
                            progress=progress)  # fmt: skip
-    return {k: v[..., inverse.ravel()].reshape(*v.shape[:-1], n_trip, n_step)
+    inverse = inverse.ravel()
+    return {k: np.take(v, inverse, axis=-1).reshape(*v.shape[:-1], n_trip, n_step)
             for k, v in res.items()}
 
 

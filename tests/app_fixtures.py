@@ -129,19 +129,23 @@ def start_server(tmp_path: Path, *, how="owm-panel", args=(), timeout=90.0) -> A
     raise TimeoutError(f"server did not answer within {timeout} s: {log.read_text()}")
 
 
+#: Every URL that is not on this machine (the browser's own data:, blob:, about: and file:
+#: URLs are local too). Matched by Playwright's driver, so that loopback requests never make a
+#: round trip through the test process.
+OFF_MACHINE = re.compile(
+    r"^(?!(?:https?|wss?)://(?:127\.0\.0\.1|localhost|\[::1\])(?::\d+)?(?:/|$))"
+    r"(?!(?:data|blob|about|file):)")
+
+
 def watch_offline(context) -> list:
     """Abort every request of ``context`` that leaves the machine; return the list of them."""
     blocked = []
 
     def route(r):
-        url = r.request.url
-        if LOOPBACK.match(url) or url.startswith(("data:", "blob:", "about:", "file:")):
-            r.continue_()
-        else:
-            blocked.append(url)
-            r.abort()
+        blocked.append(r.request.url)
+        r.abort()
 
-    context.route("**/*", route)
+    context.route(OFF_MACHINE, route)
     return blocked
 
 
@@ -191,3 +195,16 @@ BOKEH_JS = r"""
   return true;
 })()
 """
+
+
+def write_log_csv(log, path: Path) -> Path:
+    """A motion log dataset (e.g. ``validation.synthetic_log``) as the documented CSV."""
+    import numpy as np
+
+    times = np.datetime_as_string(log["time"].values, unit="ms")
+    rows = ["time,lon,lat,heave_m,roll_deg,pitch_deg,heading_deg"]
+    rows += [f"{t},{x:.6f},{y:.6f},{z:.6f},{r:.6f},{p:.6f},{h:.3f}" for t, x, y, z, r, p, h in zip(
+        times, *(log[k].values for k in ("lon", "lat", "heave", "roll", "pitch", "heading")),
+        strict=True)]
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return path

@@ -111,6 +111,17 @@ def test_app_opens_offline_on_the_forecast(offline_page, reference):
         shot(page, css, name)
 
 
+#: Arms a timer in the page: the time of the next Enter key event and of the grid's next data.
+IN_PAGE_TIMER = """() => {
+  const timer = window.owmTimer = {enter: NaN, data: NaN};
+  document.addEventListener('keydown', e => { if (e.key === 'Enter') timer.enter =
+      performance.now(); }, {capture: true, once: true});
+  const src = owm.grid();
+  src.properties.data.change.connect(() => { if (isNaN(window.owmTimer.data))
+      window.owmTimer.data = performance.now(); });
+}"""
+
+
 def test_limit_change_redraws_the_window_grid(offline_page, reference, app):
     page = offline_page
     colours = column(page, "grid", "colour")
@@ -134,16 +145,22 @@ def test_limit_change_redraws_the_window_grid(offline_page, reference, app):
                   for b, s in zip(blocks, statuses, strict=True))
     assert red_out == int((grid["msi_max_out"].values > 12).sum())
     assert new != colours and page.locator(".owm-grid").screenshot() != before_png
-    # more samples of the same latency (the first change of a session also warms caches)
-    samples = []
+    # more samples of the same latency (the first change of a session also warms caches),
+    # also timed inside the page: from the Enter key event to the grid's new data (without
+    # Playwright's polling and its round trips to this process)
+    samples, in_page = [], []
     for value in ("16", "12", "16", "12", "16", "12"):
         old = column(page, "grid", "colour")
         box.fill(value)
+        page.evaluate(IN_PAGE_TIMER)
         start = time.perf_counter()
         box.press("Enter")
         wait_change(page, "owm.column(owm.grid(), 'colour')", old)
         samples.append(time.perf_counter() - start)
-    app["timings"]["threshold"] = (latency, float(np.median(samples)), max(samples))
+        in_page.append(page.evaluate("() => (window.owmTimer.data - window.owmTimer.enter)")
+                       / 1000.0)
+    app["timings"]["threshold"] = (latency, float(np.median(samples)), max(samples),
+                                   float(np.median(in_page)), max(in_page))
     # rungs: the bow-heave limit follows (5 − 1) × 0.20 m
     rungs = page.locator(".owm-rungs input")
     rungs.fill("5")
@@ -274,11 +291,77 @@ def test_comparison_view_and_latencies(offline_page, app):
     page.locator(".owm-tabs .bk-tab", has_text="Comparison").click()
     page.locator(".owm-calibration p", has_text="Hs sail-out").wait_for()
     shot(page, ".owm-comparison", "comparison")
-    first, median, worst = app["timings"]["threshold"]
-    line = (f"latency on the forecast (Playwright, from Enter or mouse-up until the new data "
-            f"are in the page): threshold change {1000 * median:.0f} ms median of 6 "
-            f"(max {1000 * worst:.0f} ms; first change of the session {1000 * first:.0f} ms); "
+    first, median, worst, page_median, page_worst = app["timings"]["threshold"]
+    line = (f"latency on the forecast: threshold change, in the page from the Enter key to the "
+            f"grid's new data {1000 * page_median:.0f} ms median of 6 (max "
+            f"{1000 * page_worst:.0f} ms); seen by Playwright (its polling and round trips "
+            f"included) {1000 * median:.0f} ms median (max {1000 * worst:.0f} ms; first change "
+            f"of the session {1000 * first:.0f} ms); "
             f"route change (drag, re-run, redraw) {1000 * app['timings']['route']:.0f} ms; "
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
     print(line)
+
+
+def test_speed_adaptation_and_validation_views(offline_page, tmp_path):
+    """Issue 10: adaptation on → the comparison with the planned speeds and the adapted window
+    grid; a synthetic motion log uploaded → the statistics of compare_windows; a bad log → a
+    one-line error."""
+    from app_fixtures import write_log_csv
+
+    from owm_panel import metocean, validation
+
+    page = offline_page
+    page.locator(".owm-tabs .bk-tab", has_text="Plan").click()
+    page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+    values = column(page, "grid", "value")
+    assert "off" in text(page, ".owm-adapt-summary")
+    page.locator(".owm-adapt-enabled input[type=checkbox]").check()
+    target = page.locator(".owm-adapt-target input")
+    target.fill("12")
+    target.press("Enter")
+    page.locator(".owm-adapt-apply button").click()
+    page.locator(".owm-adapt-summary p", has_text="vs planned speeds").wait_for()
+    summary = text(page, ".owm-adapt-summary")
+    assert "msi ≤ 12" in summary and "extra transit time mean" in summary
+    wait_change(page, "owm.column(owm.grid(), 'value')", values)  # the adapted transits
+    shot(page, ".owm-adapt", "adaptation")
+    shot(page, ".owm-windows", "windows_adapted")
+    # validation: a log simulated from the demo CTV's RAOs in the forecast's own sea at the
+    # site (sea and swell at 07:30, the vessel lying still on course 20°)
+    sc = Scenario.from_toml(DEFAULT_SCENARIO)
+    met, bathy, rao = sc.load_inputs()
+    at = metocean.sample(met, np.array(["2018-11-21T07:30"], "datetime64[ns]"),
+                         np.array([7.744]), np.array([55.65]), bathymetry=bathy)
+    parts = {k: [float(np.squeeze(at[f"{k}_{p}"])) for p in ("sea", "swell")]
+             for k in ("hs", "tp", "dir")}
+    log = validation.synthetic_log(
+        rao, hs=parts["hs"], tp=parts["tp"], beta=[(20.0 - d - 180.0) % 360 for d in parts["dir"]],
+        speed=0.0, depth=float(np.squeeze(at["depth"])), duration_s=3 * 1200.0,
+        rng=np.random.default_rng(3), start="2018-11-21T07:00", lon=7.744, lat=55.65, course=20.0)
+    path = write_log_csv(log, tmp_path / "ctv_log.csv")
+    stats = validation.window_statistics(validation.read_motion_log(path), window="20min",
+                                         bow_point=tuple(rao.attrs["bow_point"][:2]),
+                                         measure=sc.msi_measure)
+    pred = validation.predict_windows(stats, met, bathy, sc.make_engine(rao),
+                                      measure=sc.msi_measure, msi_channel=sc.msi_point)
+    want = validation.compare_windows(stats, pred)
+    page.locator(".owm-tabs .bk-tab", has_text="Validation").click()
+    page.locator(".owm-log-upload input[type=file]").set_input_files(str(path))
+    page.locator(".owm-validation-stats", has_text="3 windows of 20min").wait_for()
+    shown = page.evaluate("owm.text('.owm-validation-stats')")
+    for q in ("bow_heave", "msi"):
+        c = want[q]
+        assert f"{c['bias']:+.3f}" in shown and f"{c['rmse']:.3f}" in shown
+    page.wait_for_function("() => owm.all().filter(m => m.type == 'ColumnDataSource' && "
+                           "'measured' in m.data && m.data.measured.length == 3).length == 2",
+                           polling="raf")  # both scatter plots hold the three windows
+    shot(page, ".owm-validation", "validation")
+    bad = tmp_path / "bad_log.csv"
+    bad.write_text("time,lon,lat\n2018-11-21T07:00:00,7.7,55.6\n", encoding="utf-8")
+    page.locator(".owm-log-upload input[type=file]").set_input_files(str(bad))
+    page.locator(".owm-log-error", has_text="has no column 'heave_m'").wait_for()
+    assert "3 windows of 20min" in page.evaluate("owm.text('.owm-validation-stats')")
+    # the forecast has no alternative routes: the route-choice view says so
+    page.locator(".owm-tabs .bk-tab", has_text="Route choice").click()
+    page.locator(".owm-routes-intro", has_text="no alternative routes").wait_for()

@@ -8,6 +8,7 @@ expected values below are recomputed here from the trips' own steps, independent
 
 import asyncio
 import concurrent.futures
+import datetime as dt
 import io
 import os
 import tomllib
@@ -312,3 +313,142 @@ def test_a_run_reports_progress_and_leaves_the_event_loop_free(state):
     assert seen[-1] == 100 and seen == sorted(seen) and len(set(seen)) >= 3
     assert sum(ticks) >= 5  # the loop kept running while the worker thread simulated
     assert not state.running
+
+
+# --- issue 10: speed adaptation, route choice, validation --------------------------------------
+def finish(coro):
+    """Await one of the session's coroutines to completion (see :func:`run`)."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
+
+
+def reference(state, **values) -> Scenario:
+    """The session's current plan as a fresh Scenario, with ``values`` changed."""
+    sc = Scenario.from_dict(state.scenario.to_dict(), base_dir=state.scenario.base_dir)
+    sc.param.update(**values)
+    return sc
+
+
+def test_speed_adaptation_reruns_the_trips_and_compares_with_the_planned_speeds(state):
+    from owm_panel.app.state import AdaptationState
+
+    state.scenario.end = state.scenario.start + dt.timedelta(days=1)  # two days: CI time
+    assert run(state), state.error
+    planned_feasible = state.evaluated["feasible"].values.copy()
+    plain = state.last_run.trips  # Scenario.run at the planned speeds
+    planned_grid = state.last_run.grid
+    ad = AdaptationState(state)
+    assert not ad.enabled and ad.summary == {}
+    target = float(np.median(state.evaluated["msi_max_sail_out"].values))  # binds on half
+    ad.param.update(enabled=True, measure="msi", target=target, floor_kn=10.0,
+                    phases=["sail-out"])
+    assert state.scenario.adapt_target == "none"  # nothing changes before Apply
+    assert finish(ad.apply()), state.error
+    sc = state.scenario
+    assert (sc.adapt_target, sc.adapt_limit, sc.adapt_floor_kn, sc.adapt_phases) == (
+        "msi", target, 10.0, ["sail-out"])
+    adapted = reference(state).run(window_grid=False).trips  # the core, same adapt_* settings
+    assert np.isfinite(adapted["time_at_sea"].values).all()  # padded trips too
+    np.testing.assert_array_equal(state.evaluated["feasible"].values, adapted["feasible"].values)
+    s = ad.summary
+    assert s["success"] == pytest.approx((adapted["feasible"].values.mean(), expected_feasible(
+        plain, out=25.0, bow=0.6, back=50.0).mean()))
+    assert s["sail_out"] == pytest.approx((adapted["feasible_sail_out"].values.mean(),
+                                           plain["feasible_sail_out"].values.mean()))
+    extra = 60 * (adapted["time_at_sea"].values - plain["time_at_sea"].values)
+    assert (s["extra_mean_min"], s["extra_max_min"]) == pytest.approx((extra.mean(), extra.max()))
+    assert s["extra_max_min"] > 5.0 and s["over_time"] == int(
+        adapted["over_time_at_sea"].values.sum())
+    # the selected trip sails the adapted speeds
+    sog, plan = state.trip["speed_over_ground"].values, state.trip["planned_speed"].values
+    assert np.all(sog[np.isfinite(plan)] <= plan[np.isfinite(plan)] + 1e-9)
+    # the window grid's transits are sailed under the rule: at a departure hour its sail-out
+    # value is that of the adapted trip leaving then
+    grid = state.grid
+    i = 3
+    dep = pd.Timestamp(adapted["departure"].values[i])
+    cell = grid["msi_max_out"].sel(date=dep.normalize(), hour=dep.hour)
+    assert float(cell) == pytest.approx(float(adapted["msi_max_sail_out"].values[i]), rel=1e-9)
+    changed = grid["msi_max_out"].values != planned_grid["msi_max_out"].values
+    assert changed.any() and (grid["msi_max_in"].values == planned_grid["msi_max_in"].values).all()
+    np.testing.assert_array_equal(grid["bow_heave_site"].values,
+                                  planned_grid["bow_heave_site"].values)
+    # off again: the planned trips, no comparison
+    ad.enabled = False
+    assert finish(ad.apply()), state.error
+    assert state.scenario.adapt_target == "none" and ad.summary == {}
+    np.testing.assert_array_equal(state.evaluated["feasible"].values, planned_feasible)
+
+
+def test_route_choice_counts_and_gain_come_from_compare_route_choice(state):
+    import ast
+
+    from owm_panel import compare
+    from owm_panel.app.state import RouteChoiceState
+
+    routes = RouteChoiceState(state)
+    assert not routes.available
+    assert not finish(routes.run()) and "no alternative routes" in routes.note
+    out = [list(p) for p in state.scenario.route_out]
+    west = [*out[:-1], [out[-1][0], out[-2][1], 21.0], out[-1]]  # west, then north
+    state.scenario.param.update(route_alternatives=[west], max_time_at_sea_hours=10.0)
+    assert routes.available
+    assert finish(routes.run()), routes.error
+    expected = compare.route_choice(reference(state).run_routes())
+    counts = ast.literal_eval(expected.attrs["counts"])
+    assert routes.counts() == counts and sum(counts.values()) > 0
+    assert routes.gain() == pytest.approx(expected.attrs["success_rate_choice"]
+                                          - expected.attrs["success_rate_fixed"])
+    table = routes.table()
+    assert list(table["route"]) == [r or "none fits" for r in expected["route"].values]
+    np.testing.assert_array_equal(table["feasible"], expected["feasible"].values)
+    state.scenario.msi_sail_out_limit = 20.0  # the plan changed: the choice is dropped
+    assert routes.result is None and "again" in routes.note
+
+
+def test_validation_of_a_synthetic_log_matches_compare_windows(state, data_dir, tmp_path):
+    from app_fixtures import write_log_csv
+
+    from owm_panel import validation, vessel
+    from owm_panel.app.state import MAX_LOG_BYTES, ValidationState
+
+    rao = vessel.read_rao(data_dir / "vessel.nc")
+    log = validation.synthetic_log(rao, hs=[1.2], tp=[5.5], beta=[160.0], speed=0.0,
+                                   depth=20.0, duration_s=3 * 1200.0, rng=np.random.default_rng(3),
+                                   start="2018-11-21T07:00", lon=7.744, lat=55.65, course=20.0)
+    path = write_log_csv(log, tmp_path / "ctv.csv")
+    va = ValidationState(state)
+    assert finish(va.load("ctv.csv", path.read_bytes())), va.error
+    # the same log through the core API, as owm-panel validate does it
+    sc = state.scenario
+    met, bathy, r = sc.load_inputs()
+    stats = validation.window_statistics(validation.read_motion_log(path), window="20min",
+                                         bow_point=tuple(r.attrs["bow_point"][:2]),
+                                         measure=sc.msi_measure)
+    pred = validation.predict_windows(stats, met, bathy, sc.make_engine(r),
+                                      measure=sc.msi_measure, msi_channel=sc.msi_point)
+
+    def expected(msi, bow):
+        return validation.compare_windows(stats, pred, msi_limit=msi, bow_heave_limit=bow)
+
+    got = va.result["comparison"]
+    want = expected(25.0, 0.6)
+    assert va.result["stats"].sizes["window"] == 3 and va.log_name == "ctv.csv"
+    for q in ("bow_heave", "msi", "heave"):
+        assert got[q] == pytest.approx(want[q], nan_ok=True)
+    assert got["decisions"] == pytest.approx(want["decisions"])
+    state.scenario.msi_sail_out_limit = 5.0  # go/no-go follows the live limits
+    assert va.result["comparison"]["decisions"] == pytest.approx(expected(5.0, 0.6)["decisions"])
+    before = va.result
+    for name, data, match in [
+        ("ctv.csv", b"time,lon,lat\n2018-11-21T07:00,8,55\n", "has no column 'heave_m'"),
+        ("ctv.pkl", b"\x80\x04\x95", "expected a text log"),
+        ("ctv.csv", b"\xff\xfe\x00t", "not UTF-8 text"),
+        ("ctv.csv", b"#" * (MAX_LOG_BYTES + 1), f"at most {MAX_LOG_BYTES} bytes"),
+        ("ctv.csv", path.read_bytes().replace(b"2018-11-21", b"2017-11-21"),
+         "outside the metocean data"),
+    ]:
+        assert not finish(va.load(name, data))
+        assert match in va.error and "\n" not in va.error
+        assert va.result is before  # the previous comparison stays
+    assert not state.running and state.error == ""

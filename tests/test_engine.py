@@ -113,8 +113,9 @@ def test_bow_heave_on_the_centreline_is_symmetric(direct, tables, beta, u, d):
                                          speed=[u, u], depth=[d, d])  # fmt: skip
     m, _ = direct.moments(s)
     out = engine.motion_summary(tables, m)
-    assert out["bow"][0] == pytest.approx(out["bow"][1], rel=1e-6)
-    assert out["roll"][0] == pytest.approx(out["roll"][1], rel=1e-6)
+    # abs: near β = 0 roll is ~1e-7° and 360 − β rounds the heading by ~1e-13°
+    assert out["bow"][0] == pytest.approx(out["bow"][1], rel=1e-6, abs=1e-9)
+    assert out["roll"][0] == pytest.approx(out["roll"][1], rel=1e-6, abs=1e-6)
 
 
 def test_off_centre_point_sees_port_and_starboard(rao):

@@ -1,6 +1,8 @@
 """Long runs (issue 8, issue 9 §3): chunked, distributed, resumable; farms and fleets."""
 
 import datetime as dt
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -271,6 +273,11 @@ name = "cached"
     assert list(trips["vessel"].values) == ["demo_ctv", "analytic"]
     assert list(trips["site"].values) == ["DAE_A1", "DCA_B5", "DAA_A5"]
     assert grid.sizes["site"] == 3 and grid.sizes["vessel"] == 2
+    # the turbines' positions from the layout file, along site only (results and grid)
+    for ds in (trips, grid):
+        assert ds["site_lon"].dims == ds["site_lat"].dims == ("site",)
+        np.testing.assert_array_equal(ds["site_lon"].values, [1.358783, 1.320917, 1.3198])
+    np.testing.assert_array_equal(trips["site_lat"].values, [53.24395, 53.2762, 53.262017])
     # during the operation the vessel is at the turbine of the layout file
     one = trips.sel(vessel="analytic", site="DCA_B5", trip=0)
     at_site = one["phase"].values == 1
@@ -290,6 +297,15 @@ name = "cached"
     # the shorter trips of other sites are padded: not at sea, no data
     pad = trips["phase"].sel(vessel="analytic").values == -1
     assert np.isnan(trips["msi"].sel(vessel="analytic").values[pad]).all()
+    # the layout docs/conventions.md states: every variable gains (vessel, site) in front
+    assert trips["msi"].dims == ("vessel", "site", "trip", "step")
+    assert trips["feasible"].dims == trips["landing"].dims == ("vessel", "site", "trip")
+    assert trips["departure"].dims == ("trip",)
+    assert grid["msi_max_out"].dims[:2] == ("vessel", "site")
+    padded = trips["phase"].values == -1
+    assert padded.any() and np.isnat(trips["time"].values[padded]).all()
+    assert not trips["state_unknown"].values[padded].any()
+    assert not trips["rao_clamped"].values[padded].any()
 
 
 def test_bad_input_leaves_nothing(plan, tmp_path):
@@ -300,3 +316,91 @@ def test_bad_input_leaves_nothing(plan, tmp_path):
         runs.run_chunked(cut(plan, "2018-11-01", "2018-11-02"), out=tmp_path / "x.nc",
                          chunk_days=0)
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------------------------
+# what the command line says (issue 8): the chunked run as the plain run
+
+
+def warnings_of(err):
+    return [line for line in err.splitlines() if line.startswith("owm-panel: warning: ")]
+
+
+def test_chunked_run_warns_as_the_plain_run(plan, tmp_path, capsys):
+    """Unknown trips and states clamped to the RAO table: ``run --chunk-days`` (also with
+    ``--trips-only``, which keeps no step) prints the plain run's warning lines, counted over
+    all its chunks."""
+    from owm_panel import cli
+
+    with xr.open_dataset(plan.parent / "met.nc") as ds:
+        met = ds.load()
+    # no data on the inner part of the track at 05–09 h on the 2nd and the 3rd (two chunks)
+    block = ((met["longitude"] >= 8.20) & (met["longitude"] <= 8.34)
+             & (met["latitude"] >= 55.40) & (met["latitude"] <= 55.47)
+             & (met["time"].dt.hour >= 5) & (met["time"].dt.hour <= 9)
+             & (met["time"].dt.day >= 2) & (met["time"].dt.day <= 3))
+    for name in ("hs_sea", "tp_sea", "dir_sea", "hs_swell", "tp_swell", "dir_swell"):
+        met[name] = met[name].where(~block)
+    met.to_netcdf(tmp_path / "holes.nc")
+    text = plan.read_text().replace(f'"{(plan.parent / "met.nc").as_posix()}"',
+                                    f'"{(tmp_path / "holes.nc").as_posix()}"')
+    # 30 kn over ground on the fast legs: above the table's 21 kn through the water
+    text = text.replace("21.0], [8.270, 55.435, 21.0]", "30.0], [8.270, 55.435, 30.0]")
+    text = text.replace('start = "2018-10-01"', 'start = "2018-11-01"').replace(
+        'end = "2019-03-31"', 'end = "2018-11-03"')
+    path = tmp_path / "plan.toml"
+    path.write_text(text)
+
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "plain.nc"), "--quiet"]) == 0
+    plain = warnings_of(capsys.readouterr().err)
+    assert len(plain) == 2, plain
+    unknown = re.match(r"owm-panel: warning: (\d+) of 21 trips unknown \(no data; never counted "
+                       r"feasible\), first 2018-11-02 06:00: no data in the sail-out", plain[0])
+    assert unknown, plain[0]
+    trips, _ = load_results(tmp_path / "plain.nc")
+    by_day = trips["unknown"].groupby(trips["departure"].dt.day).sum()
+    assert int(unknown[1]) == int(trips["unknown"].sum())
+    assert by_day.sel(day=2) > 0 and by_day.sel(day=3) > 0 and by_day.sel(day=1) == 0
+    assert re.match(r"owm-panel: warning: \d+ of \d+ states at sea \(\d+ %\) lie outside the "
+                    r"RAO table \(.*speed through the water .*table 0.00–10.80 m/s: \d+ "
+                    r"states\) and were clamped to its edge \(rao_clamped\)$", plain[1]), plain[1]
+    for extra in ([], ["--trips-only"]):
+        out = tmp_path / f"chunked{len(extra)}.nc"
+        assert cli.main(["run", str(path), "--out", str(out), "--chunk-days", "1", "--quiet",
+                         *extra]) == 0
+        assert warnings_of(capsys.readouterr().err) == plain, extra
+        with xr.open_dataset(out) as ds:  # the counts of the parts stay out of the results
+            assert not any(k.startswith("owm_panel_note") for k in ds.attrs)
+
+
+def test_chunked_run_checks_out_before_computing(plan, tmp_path, capsys, monkeypatch):
+    """An ``--out`` that cannot become a file is refused before anything is opened, simulated
+    or started (a cluster), with the plain run's one-line error; nothing is created."""
+    from owm_panel import cli
+
+    started = []
+    monkeypatch.setattr(runs, "open_inputs", lambda *a, **k: started.append("inputs"))
+    monkeypatch.setattr(cli, "_dask_client", lambda spec: started.append("cluster"))
+    folder = tmp_path / "results"
+    folder.mkdir()
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    cases = [(folder, "is a folder"), (blocker / "sub" / "res.nc", f"'{blocker}' is not a folder")]
+    if os.geteuid() != 0:  # root may write anywhere
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        cases.append((locked / "res.nc", f"folder '{locked}' is not writable"))
+    for out, why in cases:
+        expected = (f"owm-panel: error: output file '{out}': cannot be written ({why}); "
+                    "expected a writable file path")
+        assert cli.main(["run", str(plan), "--out", str(out), "--quiet"]) == 2
+        assert capsys.readouterr().err.splitlines() == [expected]  # the plain run's words
+        for extra in (["--chunk-days", "2"], ["--dask", "local:2"], ["--trips-only"]):
+            assert cli.main(["run", str(plan), "--out", str(out), "--quiet", *extra]) == 2
+            assert capsys.readouterr().err.splitlines() == [expected], extra
+        with pytest.raises(DataFileError, match=re.escape(expected.split("error: ")[1])):
+            runs.run_chunked(cut(plan, "2018-11-01", "2018-11-02"), out=out)
+    assert started == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["results", "a-file"] + (["locked"] if os.geteuid() != 0 else []))
+    assert list(folder.iterdir()) == []

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import ctypes
+import gc
 import os
 import socket
 import sys
@@ -21,13 +23,23 @@ import threading
 
 import panel as pn
 
-from owm_panel.app.state import MAX_UPLOAD_BYTES, PlanState
+from owm_panel.app.state import (
+    MAX_LOG_BYTES,
+    MAX_UPLOAD_BYTES,
+    AdaptationState,
+    PlanState,
+    RouteChoiceState,
+    ValidationState,
+)
 from owm_panel.app.views import (
+    AdaptationView,
     ComparisonView,
     Controls,
     ExportView,
     MapView,
+    RouteChoiceView,
     TripView,
+    ValidationView,
     WhyView,
     WindowsView,
 )
@@ -37,8 +49,9 @@ __all__ = ["create_app", "serve"]
 
 #: Environment variables read when the app is started by ``panel serve`` without ``--args``.
 ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
-#: Largest websocket message the server accepts: a scenario upload with room to spare. [bytes]
-WEBSOCKET_MAX_MESSAGE_BYTES = 16 * MAX_UPLOAD_BYTES
+#: Largest websocket message the server accepts: a scenario upload with room to spare, or a
+#: motion log (base64 adds a third). [bytes]
+WEBSOCKET_MAX_MESSAGE_BYTES = max(16 * MAX_UPLOAD_BYTES, 2 * MAX_LOG_BYTES)
 
 
 def _local_stylesheets():
@@ -79,13 +92,16 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     pn.extension("tabulator", notifications=False)
     state = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     # One render per change: hold the document's events and model graph during updates.
-    state.batch = lambda: pn.io.hold(freeze=True)
+    state.batch = lambda *, structural=False: pn.io.hold(freeze=structural)
     # A plan another session already ran is drawn with its results from the start.
     state.run_cached()
     controls = Controls(state)
+    adaptation = AdaptationState(state)
+    routes, validation = RouteChoiceState(state), ValidationState(state)
     page = pn.template.BootstrapTemplate(
         title="owm_panel: crew transfer weather windows from vessel motions",
-        sidebar=[controls, ExportView(state)], sidebar_width=400,
+        sidebar=[controls, AdaptationView(state, adaptation), ExportView(state)],
+        sidebar_width=400,
         header_background="#0b3d5c")
     plan = pn.Column(
         pn.Row(pn.Column(MapView(state), WhyView(state), width=700),
@@ -94,6 +110,8 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # dynamic: only the visible tab is in the page, so every update touches fewer models
     page.main.append(pn.Tabs(("Plan", plan), ("Comparison with Hs thresholds",
                                                ComparisonView(state)),
+                             ("Route choice", RouteChoiceView(state, routes)),
+                             ("Validation", ValidationView(state, validation)),
                              dynamic=True, sizing_mode="stretch_width",
                              css_classes=["owm-tabs"]))
 
@@ -110,8 +128,36 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
         state.param.watch(auto_run, ["generation"])
         if state.stale:
             pn.state.onload(first_run)
+        pn.state.on_session_destroyed(_release_memory_later)
     page.app_state = state
+    page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation}
     return page
+
+
+def _malloc_trim():
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc
+        return None
+
+
+_MALLOC_TRIM = _malloc_trim()
+
+
+def _release_memory():
+    """Give the heap that discarded sessions freed back to the system: glibc keeps freed
+    memory in its arenas (the worker threads of runs each have one), so without this the
+    server stays at the size of its busiest moment."""
+    gc.collect()
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
+
+
+def _release_memory_later(session_context):
+    # Bokeh and Panel drop the session's document after its destroy callbacks: trim then.
+    from tornado.ioloop import IOLoop
+
+    IOLoop.current().call_later(1.0, _release_memory)
 
 
 def _free_port(address: str) -> int:
@@ -120,7 +166,8 @@ def _free_port(address: str) -> int:
         return s.getsockname()[1]
 
 
-def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data_dir=None):
+def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data_dir=None,
+          check_unused_sessions_ms=None, unused_session_lifetime_ms=None):
     """Serve the app until interrupted (``owm-panel serve``).
 
     Parameters
@@ -137,6 +184,10 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
         Open a browser tab.
     data_dir : path, optional
         The folder sessions may read besides the shipped samples.
+    check_unused_sessions_ms, unused_session_lifetime_ms : int, optional
+        How often the server looks for sessions whose browser has gone, and how long such a
+        session lingers before it is discarded with its plan and results [ms] (Bokeh's
+        defaults, 17 s and 15 s, when omitted).
     """
     # Fail early, in the terminal, on a scenario or folder that cannot be opened.
     first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
@@ -151,7 +202,11 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
     server = pn.serve(
         lambda: create_app(scenario_path, data_dir=data_dir), port=port, address=address,
         websocket_origin=origins, show=show, start=False, verbose=False,
-        title="owm_panel", websocket_max_message_size=WEBSOCKET_MAX_MESSAGE_BYTES)
+        title="owm_panel", websocket_max_message_size=WEBSOCKET_MAX_MESSAGE_BYTES,
+        **{k: int(v) for k, v in (
+            ("check_unused_sessions_milliseconds", check_unused_sessions_ms),
+            ("unused_session_lifetime_milliseconds", unused_session_lifetime_ms))
+           if v is not None})
     print(f"owm_panel app at http://{address}:{server.port}/", flush=True)
     server.start()
     try:

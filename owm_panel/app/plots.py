@@ -25,9 +25,13 @@ from ..nomenclature import label
 
 __all__ = [
     "GRID_COLOURS",
+    "MARKER_COLOURS",
     "PHASE_COLOURS",
+    "alternative_routes",
     "bathymetry_mesh",
     "comparison_bars",
+    "failure_marker",
+    "failure_marker_columns",
     "grid_cell",
     "land",
     "monthly_bars",
@@ -36,14 +40,19 @@ __all__ = [
     "probability_plot",
     "route_legs",
     "trip_bodies",
+    "trip_mark_columns",
     "trip_marks",
     "trip_panel_options",
     "trip_panels",
     "trip_track",
+    "validation_scatter",
     "vessel_marker",
+    "vessel_marker_columns",
     "waypoints",
+    "window_cell_frame",
     "window_cells",
     "window_grid_plot",
+    "window_title_columns",
     "window_titles",
 ]
 
@@ -51,6 +60,8 @@ __all__ = [
 PHASE_COLOURS = {0: "#7fdbff", 1: "#ffe066", 2: "#ff9ecf"}
 #: Window-grid cells: within the limit, above it, no data (darker at night).
 GRID_COLOURS = {"ok": "#2ca25f", "exceeded": "#de2d26", "no data": "#bdbdbd"}
+#: Map markers: the vessel at the cursor time and the selected trip's first failure.
+MARKER_COLOURS = {"vessel": "#00c853", "first failure": "#d50000"}
 _PHASE_NAMES = {0: "sail-out", 1: "operation", 2: "sail-in"}
 _LON, _LAT = hv.Dimension("lon", label="Longitude [°E]"), hv.Dimension("lat",
                                                                        label="Latitude [°N]")
@@ -163,18 +174,37 @@ def trip_track(trip) -> hv.Segments:
         line_width=2.5, **_MAP_OPTS)
 
 
-def vessel_marker(position, *, failure=None) -> hv.Points:
-    """The vessel at the time under the cursor, and the first failure (if any)."""
-    rows = []
-    if position is not None:
-        rows.append((position[0], position[1], "vessel"))
-    if failure is not None and np.isfinite(failure[0]):
-        rows.append((failure[0], failure[1], "first failure"))
-    frame = pd.DataFrame(rows, columns=["lon", "lat", "what"])
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what"]).opts(
-        marker="triangle", size=16, color="what",
-        cmap={"vessel": "#00c853", "first failure": "#d50000"}, line_color="black",
-        **_MAP_OPTS)
+def vessel_marker_columns(position) -> dict:
+    """The columns of :func:`vessel_marker` (``lon``, ``lat``, ``what``)."""
+    rows = [] if position is None else [position]
+    return {"lon": np.array([p[0] for p in rows], float),
+            "lat": np.array([p[1] for p in rows], float),
+            "what": np.array(["vessel"] * len(rows), object)}
+
+
+def failure_marker_columns(failure) -> dict:
+    """The columns of :func:`failure_marker` (``lon``, ``lat``, ``failure``)."""
+    rows = [failure] if failure is not None and np.isfinite(failure[0]) else []
+    return {"lon": np.array([p[0] for p in rows], float),
+            "lat": np.array([p[1] for p in rows], float),
+            "failure": np.array(["first failure"] * len(rows), object)}
+
+
+# Fixed colours, no colour mapping: the app moves the markers by sending new columns.
+_MARKER_OPTS = {"marker": "triangle", "size": 16, "line_color": "black", **_MAP_OPTS}
+
+
+def vessel_marker(position) -> hv.Points:
+    """The vessel at the time under the cursor (nothing when there is no cursor)."""
+    return hv.Points(pd.DataFrame(vessel_marker_columns(position)), kdims=[_LON, _LAT],
+                     vdims=["what"]).opts(color=MARKER_COLOURS["vessel"], **_MARKER_OPTS)
+
+
+def failure_marker(failure) -> hv.Points:
+    """Where the selected trip first failed a criterion (nothing when it did not)."""
+    return hv.Points(pd.DataFrame(failure_marker_columns(failure)), kdims=[_LON, _LAT],
+                     vdims=["failure"]).opts(color=MARKER_COLOURS["first failure"],
+                                             **_MARKER_OPTS)
 
 
 # --------------------------------------------------------------------------------------------
@@ -214,6 +244,20 @@ def _block_cells(grid, name, offset, selected) -> pd.DataFrame:
         "status": np.where(day, status, np.char.add(status.astype(str), ", night"))})
 
 
+_CELL_COLUMNS = ("x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "block", "value",
+                 "date", "hour", "status")
+
+
+def window_cell_frame(grid, *, selected=None) -> pd.DataFrame:
+    """The cells of :func:`window_cells` as a table (one row per block, day and hour)."""
+    if grid is None:
+        return pd.DataFrame({c: [] for c in _CELL_COLUMNS})
+    n = grid.sizes["date"]
+    cells = pd.concat([_block_cells(grid, name, (2 - b) * (n + 1), selected)
+                       for b, name in enumerate(_GRID_BLOCKS)], ignore_index=True)
+    return cells.sort_values("edge_width", kind="stable")  # the outline drawn last
+
+
 def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
     """The seed's Figure 10 as one element: three blocks of days (rows) × departure hours
     (columns) — bow heave at the site, max MSI Port → Site, max MSI Site → Port — each cell
@@ -240,21 +284,17 @@ def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
     day ``i`` of it spans y ∈ [offset + n − i − 1, offset + n − i] and hour ``h`` spans
     x ∈ [h − 0.5, h + 0.5]: :func:`grid_cell` inverts this for a click.
     """
-    columns = ["x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "block", "value",
-               "date", "hour", "status"]
+    cells = window_cell_frame(grid, selected=selected)
     if grid is None:
-        cells = pd.DataFrame({c: [] for c in columns})
         n, ticks = 1, [(0.5, "")]
     else:
         n = grid.sizes["date"]
-        cells = pd.concat([_block_cells(grid, name, (2 - b) * (n + 1), selected)
-                           for b, name in enumerate(_GRID_BLOCKS)], ignore_index=True)
-        cells = cells.sort_values("edge_width", kind="stable")  # the outline drawn last
         dates = pd.DatetimeIndex(grid["date"].values)
         step = int(np.ceil(n / 10)) if n > 12 else 1  # a season: about ten labels per block
         ticks = [((2 - b) * (n + 1) + n - 1 - i + 0.5, d.strftime("%d %b"))
                  for b in range(3) for i, d in enumerate(dates) if i % step == 0]
-    return hv.Rectangles(cells, kdims=["x0", "y0", "x1", "y1"], vdims=columns[4:]).opts(
+    return hv.Rectangles(cells, kdims=list(_CELL_COLUMNS[:4]),
+                         vdims=list(_CELL_COLUMNS[4:])).opts(
         color="colour", line_color="edge", line_width="edge_width",
         tools=["hover"], hover_tooltips=[("", "@block"), ("day", "@date"),
                                          ("departure", "@hour"), ("value", "@value"),
@@ -264,19 +304,23 @@ def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
         toolbar=None)
 
 
+def window_title_columns(grid) -> dict:
+    """The columns of :func:`window_titles` (``x``, ``y``, ``text``)."""
+    if grid is None:
+        return {"x": np.array([]), "y": np.array([]), "text": np.array([], object)}
+    n = grid.sizes["date"]
+    hours = grid["hour"].values
+    texts = [f"{title} ≤ {float(grid.attrs[limit]):.{decimals}f} {unit}"
+             for title, limit, unit, decimals in _GRID_BLOCKS.values()]
+    return {"x": np.full(3, float(hours[0]) - 0.5),
+            "y": np.array([(2 - b) * (n + 1) + n + 0.45 for b in range(3)]),
+            "text": np.array(texts, object)}
+
+
 def window_titles(grid) -> hv.Labels:
     """The block titles of :func:`window_cells`, each with its limit (``≤ 25 %``)."""
-    if grid is None:
-        labels = pd.DataFrame({"x": [], "y": [], "text": []})
-    else:
-        n = grid.sizes["date"]
-        hours = grid["hour"].values
-        texts = [f"{title} ≤ {float(grid.attrs[limit]):.{decimals}f} {unit}"
-                 for title, limit, unit, decimals in _GRID_BLOCKS.values()]
-        labels = pd.DataFrame({"x": [float(hours[0]) - 0.5] * 3,
-                               "y": [(2 - b) * (n + 1) + n + 0.45 for b in range(3)],
-                               "text": texts})
-    return hv.Labels(labels, kdims=["x", "y"], vdims=["text"]).opts(
+    return hv.Labels(pd.DataFrame(window_title_columns(grid)), kdims=["x", "y"],
+                     vdims=["text"]).opts(
         text_align="left", text_baseline="bottom", text_font_size="10pt",
         text_font_style="bold")
 
@@ -396,18 +440,9 @@ def trip_panel_options(i: int) -> dict:
             "show_legend": i >= 2}
 
 
-def trip_marks(trip, verdict) -> list[hv.Overlay]:
-    """Limits (dashed red, over the phases they apply to) and the first failure (a red
-    vertical line) for the bow-heave and MSI panels of :func:`trip_panels`.
-
-    Parameters
-    ----------
-    trip : xarray.Dataset or None
-        The trip (for the phases' times).
-    verdict : dict
-        ``limits`` (MSI out [%], bow heave [m], MSI in [%]), ``failure`` and ``failure_time``
-        (see :class:`owm_panel.app.state.PlanState`).
-    """
+def trip_mark_columns(trip, verdict) -> list[tuple[dict, dict]]:
+    """The columns of :func:`trip_marks`: per panel (bow heave, MSI) the limit line's
+    ``time`` and value (named after the panel's quantity) and the failure line's ``x``."""
     t, phase, _ = _trip_steps(trip)
     limits = verdict.get("limits", (np.nan, np.nan, np.nan)) if trip is not None else (
         np.nan,) * 3
@@ -420,18 +455,37 @@ def trip_marks(trip, verdict) -> list[hv.Overlay]:
             if inside.size and np.isfinite(value):
                 xs += [t[inside[0]], t[inside[-1]], np.datetime64("NaT")]
                 ys += [value, value, np.nan]
-        x = np.array(xs, dtype="datetime64[ns]") if xs else np.array([], "datetime64[ns]")
-        # the panel's own quantity: a limit never widens another panel's axis
-        return hv.Curve((x, np.array(ys, dtype=float)), _TIME, name).opts(
-            color="#d50000", line_dash="dashed", line_width=2, framewise=True)
+        return {"time": np.array(xs, dtype="datetime64[ns]"), name: np.array(ys, dtype=float)}
 
     def failure_line(prefix):
         hit = bool(failure) and failure.startswith(prefix)
-        return hv.VLines([verdict["failure_time"]] if hit else []).opts(
-            color="#d50000", line_width=2, line_dash="dotted")
+        return {"x": np.array([verdict["failure_time"]] if hit else [], "datetime64[ns]")}
 
-    return [limit_line([(1, limits[1])], "bow_heave") * failure_line("operation"),
-            limit_line([(0, limits[0]), (2, limits[2])], "msi") * failure_line("sail-")]
+    return [(limit_line([(1, limits[1])], "bow_heave"), failure_line("operation")),
+            (limit_line([(0, limits[0]), (2, limits[2])], "msi"), failure_line("sail-"))]
+
+
+def trip_marks(trip, verdict) -> list[hv.Overlay]:
+    """Limits (dashed red, over the phases they apply to) and the first failure (a red
+    vertical line) for the bow-heave and MSI panels of :func:`trip_panels`.
+
+    Parameters
+    ----------
+    trip : xarray.Dataset or None
+        The trip (for the phases' times).
+    verdict : dict
+        ``limits`` (MSI out [%], bow heave [m], MSI in [%]), ``failure`` and ``failure_time``
+        (see :class:`owm_panel.app.state.PlanState`).
+    """
+    out = []
+    for limit, failure in trip_mark_columns(trip, verdict):
+        name = next(k for k in limit if k != "time")
+        # the panel's own quantity: a limit never widens another panel's axis
+        line = hv.Curve((limit["time"], limit[name]), _TIME, name).opts(
+            color="#d50000", line_dash="dashed", line_width=2, framewise=True)
+        out.append(line * hv.VLines(list(failure["x"])).opts(
+            color="#d50000", line_width=2, line_dash="dotted"))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -499,3 +553,60 @@ def probability_plot(probability) -> hv.Overlay:
             * hv.Scatter((t, p), hv.Dimension("departure", label="Departure [UTC]"),
                          dim).opts(size=6, tools=["hover"], framewise=True)).opts(
         title=title, height=260, responsive=True, framewise=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Route choice and validation (issue 10)
+# --------------------------------------------------------------------------------------------
+def alternative_routes(alternatives) -> hv.Path:
+    """The scenario's candidate routes (``route.alternatives``) as dashed lines on the map.
+
+    Parameters
+    ----------
+    alternatives : sequence of routes, each a sequence of [lon °E, lat °N, speed kn]
+        Empty: an empty element.
+    """
+    paths = []
+    for i, pts in enumerate(alternatives or []):
+        a = _points(pts)
+        paths.append({"lon": a[:, 0], "lat": a[:, 1], "route": f"alternative {i + 1}"})
+    return hv.Path(paths, kdims=[_LON, _LAT], vdims=["route"]).opts(
+        color="#1a1a1a", line_dash="dashed", line_width=2.5, alpha=0.8, **_MAP_OPTS)
+
+
+_VALIDATION = {"bow_heave": ("Significant bow heave", "m"), "msi": ("MSI (2 h)", "%"),
+               "heave": ("Significant heave", "m")}
+
+
+def validation_scatter(stats, predicted, quantity="bow_heave") -> hv.Overlay:
+    """Predicted against measured values per window of a motion log, with the 1:1 line
+    (windows whose prediction is unknown are left out).
+
+    Parameters
+    ----------
+    stats : xarray.Dataset or None
+        :func:`owm_panel.validation.window_statistics` of the log.
+    predicted : xarray.Dataset or None
+        :func:`owm_panel.validation.predict_windows` of the same windows.
+    quantity : {"bow_heave", "msi", "heave"}
+    """
+    title, unit = _VALIDATION[quantity]
+    mdim = hv.Dimension("measured", label=f"Measured [{unit}]")
+    pdim = hv.Dimension("predicted", label=f"Predicted [{unit}]")
+    if stats is None or predicted is None:
+        m, p, t = np.array([]), np.array([]), np.array([], "datetime64[ns]")
+    else:
+        ok = ~predicted["state_unknown"].values.astype(bool)
+        m = stats[quantity].values[ok].astype(float)
+        p = predicted[quantity].values[ok].astype(float)
+        t = stats["time"].values[ok]
+    top = float(np.nanmax(np.concatenate([m, p, [0.0]]))) * 1.1 or 1.0
+    frame = pd.DataFrame({"measured": m, "predicted": p,
+                          "time": pd.DatetimeIndex(t).strftime("%Y-%m-%d %H:%M")})
+    points = hv.Scatter(frame, mdim, [pdim, "time"]).opts(
+        size=8, color="#6a3d9a", tools=["hover"], framewise=True)
+    line = hv.Curve(([0.0, top], [0.0, top]), mdim, pdim).opts(
+        color="#9e9e9e", line_dash="dashed", framewise=True)
+    return (line * points).opts(title=f"{title}: predicted vs measured", width=440,
+                                height=340, xlim=(0, top), ylim=(0, top), framewise=True,
+                                show_legend=False)

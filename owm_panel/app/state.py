@@ -23,6 +23,7 @@ in ``error`` (one line) and the session keeps its previous, valid state.
 
 from __future__ import annotations
 
+import ast
 import asyncio
 import collections
 import contextlib
@@ -41,26 +42,36 @@ import pandas as pd
 import param
 import xarray as xr
 
-from .. import compare, metocean, windows
+from .. import compare, metocean, validation, windows
 from ..errors import DataFileError, OwmError, ScenarioError
 from ..nomenclature import NOMENCLATURE
 from ..route import Route
 from ..scenario import Results, Scenario
+from ..trips import SpeedRule, simulate_adaptive
 
 __all__ = [
     "COASTLINE",
     "CRITERIA_PARAMETERS",
     "DEFAULT_SCENARIO",
+    "MAX_LOG_BYTES",
     "MAX_UPLOAD_BYTES",
     "SAMPLE_DIR",
     "TRIP_PARAMETERS",
+    "AdaptationState",
     "DataFolder",
     "PlanState",
+    "RouteChoiceState",
     "RunOutput",
+    "ValidationState",
+    "adaptation_baseline",
+    "adaptation_summary",
+    "adapted_grid",
     "compute",
     "departures_table",
     "live_grid",
     "read_coastline",
+    "read_log_upload",
+    "validate_log",
 ]
 
 #: The shipped sample folder (read-only, always readable besides the data folder).
@@ -310,6 +321,11 @@ class RunOutput:
         known).
     seconds : float
         Wall time of the run. [s]
+    baseline : xarray.Dataset or None
+        With speed adaptation: the evaluated trips of the same plan sailed at the planned
+        speeds (:func:`adaptation_baseline`), for the comparison; None without adaptation.
+    baseline_maxima : xarray.Dataset or None
+        :func:`owm_panel.windows.phase_maxima` of ``baseline``.
     """
 
     scenario: Scenario
@@ -319,6 +335,8 @@ class RunOutput:
     trip_maxima: xr.Dataset
     calibration: xr.Dataset | None
     seconds: float
+    baseline: xr.Dataset | None = None
+    baseline_maxima: xr.Dataset | None = None
 
 
 def _stage(progress, name):
@@ -349,6 +367,11 @@ def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
     scenario.make_engine(rao, progress=_stage(progress, "engine"))
     _stage(progress, "engine")(1, 1)
     res = scenario.run(progress=_stage(progress, "trips"), window_grid=grid is None)
+    baseline = None
+    if scenario.speed_rule() is not None:  # the adapted plan: transits and a plain baseline
+        if grid is None:
+            grid = adapted_grid(scenario, res.grid, progress=_stage(progress, "grid"))
+        baseline = adaptation_baseline(scenario)
     grid = res.grid if grid is None else grid
     _stage(progress, "grid")(1, 1)
     trips = res.trips
@@ -362,7 +385,8 @@ def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
     _stage(progress, "compare")(1, 1)
     return RunOutput(scenario=scenario, trips=trips, grid=grid, maxima=maxima,
                      trip_maxima=tmax, calibration=calibration,
-                     seconds=time.perf_counter() - start)
+                     seconds=time.perf_counter() - start, baseline=baseline,
+                     baseline_maxima=None if baseline is None else windows.phase_maxima(baseline))
 
 
 class _RunCache:
@@ -472,9 +496,12 @@ class PlanState(param.Parameterized):
 
     def __init__(self, *, data_dir=None, scenario_path=None):
         super().__init__(scenario=Scenario())
-        #: Context manager wrapped around each batch of result updates. The app installs
-        #: Panel's ``hold(freeze=True)``, so that one change re-renders the page once.
-        self.batch = contextlib.nullcontext
+        #: Context manager factory wrapped around each batch of result updates,
+        #: ``batch(structural=...)``: the app installs Panel's ``hold``, freezing the model
+        #: graph only when plots are rebuilt (a new run or trip). New limits only send new
+        #: columns (views' live sources), and a freeze would re-walk the page's whole model
+        #: graph (~0.3 s) for nothing.
+        self.batch = lambda *, structural=False: contextlib.nullcontext()
         self.folder = DataFolder(SAMPLE_DIR if data_dir is None else data_dir)
         self._trip_key = None
         self._run: RunOutput | None = None
@@ -642,7 +669,7 @@ class PlanState(param.Parameterized):
 
     def _on_criteria(self, *events):
         if self._run is not None:
-            self._evaluate()
+            self._evaluate(structural=False)
 
     def _on_selection(self, *events):
         self._select(keep_cursor=False)
@@ -720,10 +747,11 @@ class PlanState(param.Parameterized):
         n = out.trips.sizes["trip"]
         with param.parameterized.discard_events(self):
             self.selected_trip = min(self.selected_trip, n - 1)
-        self._evaluate()
+        self._evaluate(structural=True)
 
-    def _evaluate(self):
-        """Judge the stored maxima against the current criteria (no physics)."""
+    def _evaluate(self, *, structural: bool):
+        """Judge the stored maxima against the current criteria (no physics); ``structural``
+        when the results themselves are new (a run), not only the limits."""
         out = self._run
         try:
             criteria = self.scenario.criteria()
@@ -735,6 +763,9 @@ class PlanState(param.Parameterized):
         # One Dataset construction: assigning variable by variable costs 20× more.
         data = {k: control.variables[k] for k in control.data_vars}
         data.update({k: judged[0].variables[k] for k in judged[0].data_vars if k != "departure"})
+        if "over_time_at_sea" in data:  # back later than allowed (adapted speeds; Scenario._judge)
+            ok, over = data["feasible"], data["over_time_at_sea"].values.astype(bool)
+            data["feasible"] = ok.copy(data=ok.values & ~over)
         attrs = {k: v for k, v in control.attrs.items() if k != "bow_heave_limit_override"}
         evaluated = xr.Dataset(data, coords=control.coords, attrs={**attrs,
                                                                    **criteria.to_attrs()})
@@ -745,7 +776,7 @@ class PlanState(param.Parameterized):
         values = {"evaluated": evaluated, "comparison": comparison,
                   "grid": None if grid is None else live_grid(grid, criteria),
                   **self._selection(evaluated, comparison)}
-        with self.batch():
+        with self.batch(structural=structural or "trip" in values):
             self.param.update(**values)  # one event: every view redraws once
 
     def _compare(self, criteria, judged) -> dict:
@@ -770,7 +801,7 @@ class PlanState(param.Parameterized):
 
     def _select(self, *, keep_cursor=True):
         values = self._selection(self.evaluated, self.comparison, keep_cursor=keep_cursor)
-        with self.batch():
+        with self.batch(structural="trip" in values):
             self.param.update(**values)
 
     def _selection(self, ev, comparison, *, keep_cursor=True) -> dict:
@@ -900,6 +931,10 @@ class PlanState(param.Parameterized):
     @staticmethod
     def _why(evaluated, comparison, i) -> str:
         text = windows.explain(evaluated, i)
+        if "over_time_at_sea" in evaluated and bool(evaluated["over_time_at_sea"].values[i]):
+            text = (f"not feasible: back after {float(evaluated['time_at_sea'].values[i]):.2f} h "
+                    "at sea (speed adaptation), longer than the time at sea allowed; the "
+                    "motions alone: " + text)
         prob = comparison.get("probability")
         if prob is not None:
             p = float(prob["probability_of_success"].values[i])
@@ -926,6 +961,8 @@ class PlanState(param.Parameterized):
         if grid is not None:
             ok = (grid["ok_bow_heave_site"] & grid["ok_msi_max_out"]).values
             cells = f"; window grid: {int(ok.sum())} of {ok.size} hours workable (out + site)"
+            if grid.attrs.get("speed_rule"):
+                cells += f", transits under the speed rule {grid.attrs['speed_rule']}"
         return (f"{int(feasible.sum())} of {n} departures feasible, "
                 f"{int((~feasible & ~unknown).sum())} not feasible, {int(unknown.sum())} "
                 f"unknown{cells}")
@@ -983,3 +1020,443 @@ class PlanState(param.Parameterized):
         """The output of the last successful run."""
         return self._run
 
+
+# --------------------------------------------------------------------------------------------
+# Speed adaptation (issue 10): the skipper slows down to keep the comfort target
+# --------------------------------------------------------------------------------------------
+def adapted_grid(scenario: Scenario, grid: xr.Dataset, *, progress=None) -> xr.Dataset:
+    """The window grid with its transits sailed under the scenario's speed rule.
+
+    The bow heave at the site does not depend on the speed; the maximum MSI of the transits
+    Port → Site (and Site → Port) departing at each working hour is replaced, for the transits
+    the rule applies to, by that of the same transit sailed by
+    :func:`owm_panel.trips.simulate_adaptive` (a transit with an unknown state stays unknown).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With ``adapt_target`` other than ``"none"``; deterministic metocean data.
+    grid : xarray.Dataset
+        Its planned-speed grid (``Scenario.run``), dims date × hour.
+    progress : callable, optional
+        ``progress(done, total)``.
+    """
+    rule = scenario.speed_rule()
+    if rule is None:
+        return grid
+    met, bathy, rao = scenario.load_inputs()
+    eng = scenario.make_engine(rao)
+    out, back = scenario.routes()
+    dates = grid["date"].values.astype("datetime64[D]").astype("datetime64[ns]")
+    hours = grid["hour"].values.astype(int)
+    times = (dates[:, None] + (hours * 3600e9).astype("timedelta64[ns]")).ravel()
+    values = {}
+    legs = [(phase, route, name) for phase, route, name in (
+        ("sail-out", out, "msi_max_out"), ("sail-in", back, "msi_max_in"))
+        if phase in rule.phases]
+    for k, (_, route, name) in enumerate(legs):
+        # the transit as the sail-out of a trip with no work and a ~50 m stub back: one pass
+        # of the rule over every departure hour at once
+        lon, lat = route.lon[-1], route.lat[-1]
+        stub = Route.from_points([[lon, lat, max(route.speeds_kn)], [lon + 8e-4, lat, 0.0]],
+                                 name="stub")
+        leg_rule = SpeedRule(target=rule.target, limit=rule.limit, floor_kn=rule.floor_kn,
+                             levels=rule.levels, phases=("sail-out",))
+        step = None if progress is None else (
+            lambda d, t, k=k: progress(k * t + d, len(legs) * t))
+        tr = simulate_adaptive(met, bathy, eng, route_out=route, route_in=stub, departures=times,
+                               operation_s=0.0, rule=leg_rule, time_step_s=scenario.time_step_s,
+                               landings=tuple(scenario.landings), measure=scenario.msi_measure,
+                               msi_channel=scenario.msi_point, progress=step)
+        transit = tr["phase"].values == 0
+        msi = np.where(transit, tr["msi"].values, -np.inf).max(axis=1)
+        unknown = (transit & tr["state_unknown"].values.astype(bool)).any(axis=1)
+        values[name] = np.where(unknown, np.nan, msi).reshape(dates.size, hours.size)
+    adapted = grid.copy()
+    criteria = scenario.criteria()
+    limits = {"msi_max_out": criteria.msi_sail_out_limit, "msi_max_in": criteria.msi_sail_in_limit}
+    for name, v in values.items():
+        adapted[name] = adapted[name].copy(data=v)
+        adapted[f"ok_{name}"] = adapted[f"ok_{name}"].copy(data=v <= limits[name])
+    adapted.attrs["speed_rule"] = (f"{rule.target} ≤ {rule.limit:g}, floor {rule.floor_kn:g} kn, "
+                                   f"{'/'.join(rule.phases)}")
+    return adapted
+
+
+def adaptation_baseline(scenario: Scenario) -> xr.Dataset:
+    """The evaluated trips of ``scenario`` sailed at the planned speeds (no speed rule)."""
+    plain = Scenario.from_dict(scenario.to_dict(), base_dir=scenario.base_dir,
+                               source=scenario.title)
+    plain.adapt_target = "none"
+    return plain.run(window_grid=False).trips
+
+
+def adaptation_summary(evaluated: xr.Dataset, baseline: xr.Dataset, baseline_maxima: xr.Dataset,
+                       criteria: windows.Criteria) -> dict:
+    """The adapted plan against the same plan at the planned speeds, under ``criteria``.
+
+    Parameters
+    ----------
+    evaluated : xarray.Dataset
+        The adapted trips judged against ``criteria`` (``feasible``, ``feasible_sail_out``,
+        ``time_at_sea`` of :meth:`Scenario.run`).
+    baseline, baseline_maxima : xarray.Dataset
+        :func:`adaptation_baseline` and its :func:`owm_panel.windows.phase_maxima`.
+
+    Returns
+    -------
+    dict
+        ``n`` (departures); ``success`` and ``sail_out``: (adapted, planned) shares of all
+        departures that are feasible and whose sail-out is feasible; ``extra_mean_min`` and
+        ``extra_max_min``: the extra time at sea of the adapted trips (transits only: the work
+        is the same) [min]; ``over_time``: adapted trips back later than the allowed time at
+        sea; ``rule``: the speed rule in words.
+    """
+    planned = windows.apply_criteria(baseline_maxima, criteria)
+    planned_ok = planned["feasible"].values.astype(bool)
+    if "over_time_at_sea" in baseline:
+        planned_ok &= ~baseline["over_time_at_sea"].values.astype(bool)
+    extra = 60.0 * (evaluated["time_at_sea"].values - baseline["time_at_sea"].values)
+    extra = extra[np.isfinite(extra)]
+    over = evaluated["over_time_at_sea"].values.astype(bool) if (
+        "over_time_at_sea" in evaluated) else np.zeros(evaluated.sizes["trip"], bool)
+    return {
+        "n": int(evaluated.sizes["trip"]),
+        "success": (float(evaluated["feasible"].values.mean()), float(planned_ok.mean())),
+        "sail_out": (float(evaluated["feasible_sail_out"].values.mean()),
+                     float(planned["feasible_sail_out"].values.mean())),
+        "extra_mean_min": float(extra.mean()) if extra.size else float("nan"),
+        "extra_max_min": float(extra.max()) if extra.size else float("nan"),
+        "over_time": int(over.sum()),
+        "rule": str(evaluated.attrs.get("speed_rule", "")),
+    }
+
+
+async def _in_worker(plan: PlanState, fn):
+    """``fn(progress)`` in a worker thread under the session's run flag: the Run button is
+    disabled and the progress bar moves meanwhile; a plan change made during it starts the run
+    it asked for afterwards. Returns ``fn``'s result (exceptions propagate)."""
+    plan.param.update(running=True, progress=0)
+    try:
+        return await asyncio.to_thread(fn, plan._progress)
+    finally:
+        plan.param.update(running=False, progress=100)
+        if plan._rerun and plan.auto_run:
+            await plan.run()
+
+
+class AdaptationState(param.Parameterized):
+    """The speed-adaptation controls of a session, mapped to the scenario's ``adapt_*``
+    parameters (their ranges) when applied, and the comparison with the planned speeds.
+
+    Parameters
+    ----------
+    plan : PlanState
+        The session.
+    """
+
+    enabled = param.Boolean(default=False, label="Adapt the speed",
+                            doc="Slow down while the comfort target would be exceeded")
+    measure = param.Selector(default="msi", objects=["msi", "msdv"], label="Comfort measure",
+                             doc="msi: the MSI of the current state; msdv: the motion sickness "
+                                 "dose projected to the end of the transit")
+    target = param.Number(default=Scenario.param.adapt_limit.default,
+                          bounds=Scenario.param.adapt_limit.bounds,
+                          inclusive_bounds=Scenario.param.adapt_limit.inclusive_bounds,
+                          softbounds=(1.0, 100.0), step=1.0,
+                          label="Target [% MSI or m/s^1.5 MSDV]",
+                          doc="Comfort target of the speed rule")
+    floor_kn = param.Number(default=Scenario.param.adapt_floor_kn.default,
+                            bounds=Scenario.param.adapt_floor_kn.bounds, step=0.5,
+                            label="Floor speed [kn]", doc="Lowest speed the rule may choose")
+    phases = param.ListSelector(default=list(Scenario.param.adapt_phases.default),
+                                objects=["sail-out", "sail-in"], label="Applies to",
+                                doc="Transits the rule applies to")
+    summary = param.Dict(default={}, doc="adaptation_summary of the current results ({} "
+                                         "without adaptation)")
+
+    def __init__(self, plan: PlanState, **params):
+        super().__init__(**params)
+        self.plan = plan
+        self.pull()
+        plan.scenario.param.watch(self.pull, ["adapt_target", "adapt_limit", "adapt_floor_kn",
+                                              "adapt_phases"])
+        plan.param.watch(self._update, ["evaluated"])
+        self._update()
+
+    def pull(self, *events):
+        """Show the scenario's adaptation (a scenario file may carry an [adaptation] table)."""
+        sc = self.plan.scenario
+        with param.parameterized.discard_events(self):
+            self.param.update(enabled=sc.adapt_target != "none",
+                              measure=sc.adapt_target if sc.adapt_target != "none"
+                              else self.measure, target=float(sc.adapt_limit),
+                              floor_kn=float(sc.adapt_floor_kn),
+                              phases=[p for p in ("sail-out", "sail-in")
+                                      if p in sc.adapt_phases])
+
+    def push(self) -> bool:
+        """Write the controls to the scenario's ``adapt_*`` parameters (a refused value leaves
+        the scenario as it was and says why in the session's ``error``)."""
+        sc = self.plan.scenario
+        values = {"adapt_target": self.measure if self.enabled else "none",
+                  "adapt_limit": float(self.target), "adapt_floor_kn": float(self.floor_kn),
+                  "adapt_phases": [p for p in ("sail-out", "sail-in") if p in self.phases]}
+        try:
+            SpeedRule(target=self.measure, limit=values["adapt_limit"],
+                      floor_kn=values["adapt_floor_kn"], levels=sc.adapt_levels,
+                      phases=tuple(values["adapt_phases"]))
+        except OwmError as exc:
+            return self.plan._fail(ScenarioError(f"adaptation: {exc}"))
+        changed = {k: v for k, v in values.items() if getattr(sc, k) != v}
+        if changed:
+            self.plan.error = ""
+            with param.parameterized.batch_call_watchers(sc):
+                sc.param.update(**changed)
+        return True
+
+    async def apply(self) -> bool:
+        """Apply the controls and re-run the trips (worker thread); returns whether the results
+        are current."""
+        if not self.push():
+            return False
+        if self.plan.stale:
+            return await self.plan.run()
+        return True
+
+    def _update(self, *events):
+        plan = self.plan
+        out, ev = plan.last_run, plan.evaluated
+        if out is None or ev is None or out.baseline is None:
+            self.summary = {}
+            return
+        try:
+            criteria = plan.scenario.criteria()
+        except OwmError:
+            return
+        self.summary = adaptation_summary(ev, out.baseline, out.baseline_maxima, criteria)
+
+
+# --------------------------------------------------------------------------------------------
+# Route choice (issue 10): per departure, the gentlest of the scenario's candidate routes
+# --------------------------------------------------------------------------------------------
+class RouteChoiceState(param.Parameterized):
+    """:func:`owm_panel.compare.route_choice` over the scenario's route and its
+    ``route.alternatives`` (:meth:`Scenario.run_routes`), run on demand in a worker thread."""
+
+    criterion = param.Selector(default="msi", objects=["msi", "msdv"], label="Choose by",
+                               doc="msi: lowest maximum sail-out MSI; msdv: lowest dose at the "
+                                   "site")
+    result = param.Parameter(default=None, doc="The route_choice dataset, None when not run "
+                                               "for the current plan")
+    note = param.String(default="", doc="Last message (one line)")
+    error = param.String(default="", doc="Last error (one line)")
+
+    def __init__(self, plan: PlanState, **params):
+        super().__init__(**params)
+        self.plan = plan
+        names = [p for p in plan.scenario.param if p not in _NOT_INPUTS]
+        plan.scenario.param.watch(self._forget, names)
+        self.param.watch(self._forget, ["criterion"])
+
+    @property
+    def available(self) -> bool:
+        """The scenario has alternative routes."""
+        return bool(self.plan.scenario.route_alternatives)
+
+    def _forget(self, *events):
+        if self.result is not None:
+            self.param.update(result=None, note="The plan changed: compare the routes again.")
+
+    async def run(self) -> bool:
+        """Run every candidate route and choose per departure; returns whether it did."""
+        plan = self.plan
+        if not self.available:
+            self.param.update(error="", note="This scenario has no alternative routes "
+                                              "(route.alternatives).")
+            return False
+        if plan.running:
+            self.note = "A run is going on: compare the routes when it ends."
+            return False
+        try:
+            plan.folder.check_scenario(plan.scenario, source=plan.scenario.title)
+            snap = plan.snapshot()
+        except OwmError as exc:
+            self.param.update(error=str(exc).replace("\n", " "), note="")
+            return False
+        n_routes = 1 + len(snap.route_alternatives)
+        criterion = self.criterion
+
+        def work(report):
+            seen = {"route": 0, "last": 0.0}
+
+            def progress(done, total):  # run_routes restarts the count for every route
+                f = done / total if total else 1.0
+                if f < seen["last"] - 1e-9:
+                    seen["route"] += 1
+                seen["last"] = f
+                report(min((seen["route"] + f) / n_routes, 1.0))
+
+            return compare.route_choice(snap.run_routes(progress=progress), criterion=criterion)
+
+        self.param.update(error="", note="comparing routes…")
+        start = time.perf_counter()
+        try:
+            result = await _in_worker(plan, work)
+        except OwmError as exc:
+            self.param.update(error=str(exc).replace("\n", " "), note="")
+            return False
+        self.param.update(result=result, note=f"{n_routes} routes × {result.sizes['trip']} "
+                                              f"departures in {time.perf_counter() - start:.1f} s")
+        return True
+
+    def counts(self) -> dict[str, int]:
+        """Times each route is chosen (the result's ``counts``; a literal, never evaluated)."""
+        return {} if self.result is None else dict(ast.literal_eval(self.result.attrs["counts"]))
+
+    def gain(self) -> float:
+        """Success rate with the choice minus on the fixed route (shares of all trips)."""
+        a = self.result.attrs
+        return float(a["success_rate_choice"]) - float(a["success_rate_fixed"])
+
+    def table(self) -> pd.DataFrame:
+        """Per departure: the chosen route, whether the chosen and the fixed plans are feasible,
+        and the chosen sail-out's maximum MSI [%]."""
+        rc = self.result
+        if rc is None:
+            return pd.DataFrame(columns=["departure [UTC]", "route", "feasible",
+                                         "feasible on the fixed route", "msi_max_sail_out [%]"])
+        route = rc["route"].values.astype(str)
+        return pd.DataFrame({
+            "departure [UTC]": pd.DatetimeIndex(rc["departure"].values).strftime(
+                "%Y-%m-%d %H:%M"),
+            "route": np.where(route == "", "none fits", route),
+            "feasible": rc["feasible"].values.astype(bool),
+            "feasible on the fixed route": rc["feasible_fixed"].values.astype(bool),
+            "msi_max_sail_out [%]": np.round(rc["msi_max_sail_out"].values.astype(float), 2)})
+
+
+# --------------------------------------------------------------------------------------------
+# Validation against a measured motion log (issue 10)
+# --------------------------------------------------------------------------------------------
+#: Largest motion-log upload accepted (about 9 h of 2 Hz CSV records). [bytes]
+MAX_LOG_BYTES = 4 * 1024 * 1024
+_LOG_SUFFIXES = (".csv", ".txt", ".nmea", ".log")
+
+
+def read_log_upload(filename: str, data: bytes, *, sensor_point=(0.0, 0.0)) -> xr.Dataset:
+    """An uploaded motion log (CSV or NMEA text only, at most :data:`MAX_LOG_BYTES`) read by
+    :func:`owm_panel.validation.read_motion_log` (text parsing; never unpickled or evaluated).
+
+    Raises
+    ------
+    DataFileError
+        A wrong suffix, too large, not text, or a log the reader refuses.
+    """
+    name = Path(str(filename or "log.csv")).name or "log.csv"
+    suffix = Path(name).suffix.lower()
+    if suffix not in _LOG_SUFFIXES:
+        raise DataFileError(f"motion log '{name}': suffix '{suffix}'; expected a text log "
+                            f"({', '.join(_LOG_SUFFIXES)}): CSV or NMEA $PASHR")
+    size = 0 if data is None else len(data)
+    if data is None or size > MAX_LOG_BYTES:
+        raise DataFileError(f"motion log '{name}': {size} bytes; expected at most "
+                            f"{MAX_LOG_BYTES} bytes")
+    try:
+        text = bytes(data).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(f"motion log '{name}': not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start}); expected a CSV or NMEA text file") from None
+    if "\x00" in text or not text.strip():
+        raise DataFileError(f"motion log '{name}': {'empty' if not text.strip() else 'binary'};"
+                            " expected a CSV or NMEA text file")
+    with tempfile.TemporaryDirectory(prefix="owm_panel_log_") as tmp:
+        path = Path(tmp) / name
+        path.write_text(text, encoding="utf-8")
+        log = validation.read_motion_log(path, format="auto", sensor_point=sensor_point)
+    log.attrs["source"] = name
+    return log
+
+
+def validate_log(scenario: Scenario, log: xr.Dataset, *, window="20min") -> dict:
+    """Measured window statistics of ``log`` and the tool's predictions along its track, as
+    ``owm-panel validate`` computes them: ``{"stats": …, "predicted": …}``."""
+    met, bathy, rao = scenario.load_inputs()
+    bow = tuple(float(v) for v in rao.attrs["bow_point"][:2])
+    stats = validation.window_statistics(log, window=window, bow_point=bow,
+                                         measure=scenario.msi_measure)
+    pred = validation.predict_windows(stats, met, bathy, scenario.make_engine(rao),
+                                      measure=scenario.msi_measure,
+                                      msi_channel=scenario.msi_point)
+    if bool(pred["state_unknown"].values.all()):
+        raise DataFileError(f"motion log '{log.attrs.get('source', 'log')}': no window lies "
+                            "within the scenario's metocean data (time or place); expected a "
+                            "log of the scenario's period and area")
+    return {"stats": stats, "predicted": pred}
+
+
+class ValidationState(param.Parameterized):
+    """A measured motion log compared with the predictions of the session's scenario
+    (:func:`owm_panel.validation.compare_windows`, go/no-go under the current limits)."""
+
+    window = param.Selector(default="20min", objects=["10min", "20min", "30min", "60min"],
+                            label="Statistics window", doc="Length of each compared window")
+    sensor_x = param.Number(default=0.0, bounds=(-50.0, 50.0), step=0.5,
+                            label="Sensor x, forward [m]",
+                            doc="Motion sensor's position forward of the RAO reference point")
+    sensor_y = param.Number(default=0.0, bounds=(-20.0, 20.0), step=0.5,
+                            label="Sensor y, to port [m]",
+                            doc="Motion sensor's position to port of the RAO reference point")
+    log_name = param.String(default="", doc="The log compared")
+    result = param.Dict(default={}, doc=(
+        "stats (measured windows), predicted, comparison (compare_windows under the current "
+        "limits); empty before a log is compared"))
+    error = param.String(default="", doc="Last error (one line)")
+
+    def __init__(self, plan: PlanState, **params):
+        super().__init__(**params)
+        self.plan = plan
+        plan.scenario.param.watch(self._judge, list(CRITERIA_PARAMETERS))
+
+    async def load(self, filename: str, data: bytes) -> bool:
+        """Read an uploaded log and compare it with the current scenario (worker thread);
+        on error keep the previous comparison and say why in ``error``."""
+        plan = self.plan
+        if plan.running:
+            self.error = "a run is going on: upload the log again when it ends"
+            return False
+        sensor, window = (self.sensor_x, self.sensor_y), self.window
+
+        def work(report):  # parsing a few MB of text is work too: off the event loop
+            log = read_log_upload(filename, data, sensor_point=sensor)
+            return {**validate_log(snap, log, window=window), "name": log.attrs["source"]}
+
+        try:
+            plan.folder.check_scenario(plan.scenario, source=plan.scenario.title)
+            snap = plan.snapshot()
+            got = await _in_worker(plan, work)
+        except (ValueError, IndexError, KeyError) as exc:  # OwmError is a ValueError
+            text = str(exc).replace("\n", " ")
+            self.error = text if isinstance(exc, OwmError) else (
+                f"motion log '{Path(str(filename)).name}' cannot be compared ({text}); "
+                "expected a CSV or NMEA log as documented")
+            return False
+        self.error = ""
+        self.log_name = str(got.pop("name"))
+        self._stored = got
+        self._judge()
+        return True
+
+    def _judge(self, *events):
+        got = getattr(self, "_stored", None)
+        if got is None:
+            return
+        try:
+            criteria = self.plan.scenario.criteria()
+        except OwmError:
+            return
+        comparison = validation.compare_windows(got["stats"], got["predicted"],
+                                                msi_limit=criteria.msi_sail_out_limit,
+                                                bow_heave_limit=criteria.bow_heave_limit)
+        self.result = {**got, "comparison": comparison,
+                       "limits": (criteria.msi_sail_out_limit, criteria.bow_heave_limit)}

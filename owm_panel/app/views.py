@@ -12,20 +12,30 @@ from __future__ import annotations
 import html
 import io
 import re
+from functools import partial
 
 import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
 import param
+from panel.io.state import set_curdoc
 
 from .. import windows
 from ..errors import OwmError
 from . import plots
-from .state import MAX_UPLOAD_BYTES, PlanState
+from .state import (
+    MAX_LOG_BYTES,
+    MAX_UPLOAD_BYTES,
+    AdaptationState,
+    PlanState,
+    RouteChoiceState,
+    ValidationState,
+)
 
-__all__ = ["ComparisonView", "Controls", "ExportView", "MapView", "TripView", "WhyView",
-           "WindowsView", "build_report"]
+__all__ = ["AdaptationView", "ComparisonView", "Controls", "ExportView", "MapView",
+           "RouteChoiceView", "TripView", "ValidationView", "WhyView", "WindowsView",
+           "build_report"]
 
 _MSI_NOTE = ("`seed` is the paper's acceleration 0.798·2·√m4 (its eq. 10) and reproduces its "
              "thresholds; `mean_abs` (√(2/π)·√m4, the mean absolute vertical acceleration) is "
@@ -43,6 +53,81 @@ def _when(value) -> str:
 # --------------------------------------------------------------------------------------------
 # Map
 # --------------------------------------------------------------------------------------------
+def _source_names(element) -> dict:
+    """Which column of ``element`` feeds each column of the Bokeh data source HoloViews
+    draws it with (the simple elements of :mod:`owm_panel.app.plots`: rectangles, labels,
+    curves, vertical lines, points): one per dimension, the rectangle edges under Bokeh's
+    names, and one per style option naming a column (``color="colour"``)."""
+    names = {d.name: d.name for d in element.dimensions()}
+    if isinstance(element, hv.Rectangles):
+        for bokeh_name, dim in zip(("left", "bottom", "right", "top"), element.kdims,
+                                   strict=True):
+            names[bokeh_name] = dim.name
+    style = hv.Store.lookup_options("bokeh", element, "style").kwargs
+    for option, value in style.items():
+        if isinstance(value, str) and value in names and option not in names:
+            names[option] = value
+    return names
+
+
+class _LiveSources:
+    """The Bokeh data sources of the plots drawn from one element, captured by a HoloViews
+    hook, so that new values for the same glyph are sent as new columns.
+
+    A limit change then neither re-renders through HoloViews (~10–100 ms per layer) nor makes
+    Bokeh re-walk the page's model graph (~0.3 s): it sends the columns that changed.
+    """
+
+    def __init__(self):
+        self.sources = []  # (source, {source column: element column})
+
+    def hook(self, plot, element):
+        source = plot.handles.get("source")
+        if source is not None:  # a first drawing, or HoloViews redrew it (same source)
+            self.sources = [(s, n) for s, n in self.sources if s is not source]
+            names = _source_names(element)
+            # HoloViews draws a style column whose values are all equal as one glyph value:
+            # new columns cannot change it, such a plot is redrawn instead (names = None)
+            complete = all(k in source.data for k in names if k not in element.dimensions(
+                label="name"))
+            self.sources.append((source, names if complete else None))
+
+    def reset(self):
+        self.sources = []
+
+    def patch(self, columns) -> bool:
+        """Send new ``columns`` (element column → values, e.g. a DataFrame) to every live
+        source; False (nothing sent) if there is none or a source needs a column that
+        ``columns`` lacks (then redraw instead)."""
+        self.sources = [(s, n) for s, n in self.sources if s.document is not None]
+        if not self.sources or any(n is None or set(n[k] for k in s.data if k in n)
+                                   - set(columns) or set(s.data) - set(n)
+                                   for s, n in self.sources):  # fmt: skip
+            return False
+        for source, names in self.sources:
+            # the whole table: BokehJS redraws a glyph on a new table, not on some new columns
+            _send(source, {k: np.asarray(columns[names[k]]) for k in source.data})
+        return True
+
+
+def _send(source, data: dict) -> None:
+    """Give a data source new columns (:func:`_in_document`)."""
+    _in_document(source.document, partial(setattr, source, "data", data))
+
+
+def _in_document(doc, change) -> None:
+    """Apply a change to a session's Bokeh models the way Panel updates its own: at once when
+    this thread holds the document (a widget callback), otherwise (a plot's pointer or tap
+    stream) on the document's next tick, which takes its lock. Uses Panel's private
+    ``state._unblocked`` (tied to the pinned Panel 1.9, as ``main._local_stylesheets``)."""
+    if not doc.session_context or pn.state._unblocked(doc):
+        with pn.io.unlocked():
+            change()
+        return
+    with set_curdoc(doc):
+        pn.state.execute(change, schedule=True)
+
+
 class MapView(pn.viewable.Viewer):
     """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
     waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time."""
@@ -51,8 +136,11 @@ class MapView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         self._shown = None
+        self._marker, self._failure_marker = _LiveSources(), _LiveSources()
         self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
                                        css_classes=["owm-map"])
+        state.param.watch(self._on_cursor, ["cursor_time"])
+        state.param.watch(self._on_failure, ["failure_point"])
         state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry"])
 
     def _overlay(self):
@@ -67,9 +155,17 @@ class MapView(pn.viewable.Viewer):
         legs = hv.DynamicMap(pn.bind(self._legs, st.scenario.param.route_out,
                                      st.scenario.param.route_back))
         track = hv.DynamicMap(pn.bind(plots.trip_track, st.param.trip))
-        vessel = hv.DynamicMap(pn.bind(self._vessel, st.param.cursor_time,
-                                       st.param.failure_point))
+        # drawn with the route; the cursor and the failure point move them by new columns
+        self._marker.reset()
+        self._failure_marker.reset()
+        vessel = hv.DynamicMap(lambda: plots.vessel_marker(
+            st.vessel_at(st.cursor_time)).opts(hooks=[self._marker.hook]))
+        failure = hv.DynamicMap(lambda: plots.failure_marker(st.failure_point).opts(
+            hooks=[self._failure_marker.hook]))
+        self._marker_maps = (vessel, failure)
         places = hv.DynamicMap(pn.bind(plots.place_markers, st.scenario.param.route_out))
+        alternatives = hv.DynamicMap(pn.bind(plots.alternative_routes,
+                                             st.scenario.param.route_alternatives))
         bathymetry = st.bathymetry()
         base = plots.bathymetry_mesh(bathymetry) * plots.land(st.coastline())
         lon = np.array([p[0] for p in route] or [0.0, 1.0])
@@ -82,7 +178,7 @@ class MapView(pn.viewable.Viewer):
         width = 520
         height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
                      / np.cos(np.deg2rad(np.mean(ylim))))
-        return (base * legs * track * places * self._points * vessel).opts(
+        return (base * alternatives * legs * track * places * self._points * vessel * failure).opts(
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
             active_tools=["point_draw", "wheel_zoom"], title="Route and selected trip "
             "(drag the white waypoints; a click adds one)", show_legend=False)
@@ -91,8 +187,14 @@ class MapView(pn.viewable.Viewer):
     def _legs(route_out, route_back):
         return plots.route_legs(route_out, back=route_back)
 
-    def _vessel(self, cursor_time, failure_point):
-        return plots.vessel_marker(self.state.vessel_at(cursor_time), failure=failure_point)
+    def _on_cursor(self, *events):
+        st = self.state
+        if not self._marker.patch(plots.vessel_marker_columns(st.vessel_at(st.cursor_time))):
+            self._marker_maps[0].event()
+
+    def _on_failure(self, *events):
+        if not self._failure_marker.patch(plots.failure_marker_columns(self.state.failure_point)):
+            self._marker_maps[1].event()
 
     def _on_draw(self, data):
         if not data or "lon" not in data:
@@ -121,14 +223,18 @@ class WindowsView(pn.viewable.Viewer):
     departure hour, green within the limits, red above, night shaded; click a cell to select
     that departure."""
 
+    redraws = param.Integer(default=0, doc="Bumped to redraw the grid through HoloViews")
+
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
         self.state = state
         st = state
-        self._grid_shape = self._shape()
-        self._pane = pn.pane.HoloViews(self._dmap(), linked_axes=False,
+        self._cells, self._titles = _LiveSources(), _LiveSources()
+        self._drawn_shape = self._shape()
+        self._drawn_grid = st.grid is not None
+        self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
-        st.param.watch(self._on_grid, ["grid"])
+        st.param.watch(self._on_change, ["grid", "verdict"])
         summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
         legend = pn.pane.Markdown(
@@ -141,16 +247,25 @@ class WindowsView(pn.viewable.Viewer):
                                  sizing_mode="stretch_width")
 
     def _shape(self):
+        """Days and departure hours: they fix the plot's size and axes when it is drawn."""
         grid, sc = self.state.grid, self.state.scenario
         if grid is not None:
             return grid.sizes["date"], tuple(int(h) for h in grid["hour"].values)
         return (sc.end - sc.start).days + 1, tuple(int(h) for h in sc.window_hours())
 
-    def _dmap(self):
-        st = self.state
-        height = min(140 + 3 * 24 * self._grid_shape[0], 720)
-        content = hv.DynamicMap(pn.bind(self._content, grid=st.param.grid,
-                                        verdict=st.param.verdict, height=height))
+    def _selected(self):
+        grid, verdict = self.state.grid, self.state.verdict
+        if grid is not None and verdict:
+            dep = pd.Timestamp(verdict["departure"])
+            day = (dep.normalize() - pd.Timestamp(grid["date"].values[0])).days
+            if 0 <= day < grid.sizes["date"]:
+                return day, dep.hour
+        return None
+
+    def _plot(self):
+        self._cells.reset()
+        self._titles.reset()
+        content = hv.DynamicMap(pn.bind(self._content, self.param.redraws))
         # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
         # never redrawn layer carries it (a tap anywhere on the plot reports its x, y).
         hit = hv.DynamicMap(lambda: hv.Points([], kdims=["x0", "y0"]))
@@ -158,27 +273,32 @@ class WindowsView(pn.viewable.Viewer):
         tap.add_subscriber(self._on_tap)
         self._streams = (content, hit, tap)  # streams hold their source weakly
         # Not framewise: the axes depend only on the grid's shape, and a new shape gets a new
-        # plot (_on_grid); a limit change then recomputes no range.
+        # plot (_on_change).
         return (content * hit).opts(show_legend=False)
 
-    def _on_grid(self, *events):
-        if self._shape() != self._grid_shape:  # size and axes are fixed when a plot is first drawn
-            self._grid_shape = self._shape()
-            self._pane.object = self._dmap()
+    def _content(self, redraws):
+        grid = self.state.grid
+        height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
+        return (plots.window_cells(grid, selected=self._selected(), height=height)
+                .opts(hooks=[self._cells.hook])
+                * plots.window_titles(grid).opts(hooks=[self._titles.hook]))
+
+    def _on_change(self, *events):
+        grid = self.state.grid
+        if self._shape() != self._drawn_shape:  # size and axes are fixed when first drawn
+            self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
+            self._pane.object = self._plot()
+            return
+        # new limits or a new selection: the cells' new colours and outline, nothing else
+        if (self._drawn_grid and grid is not None
+                and self._cells.patch(plots.window_cell_frame(grid, selected=self._selected()))
+                and self._titles.patch(plots.window_title_columns(grid))):
+            return
+        self._drawn_grid = grid is not None
+        self.redraws += 1  # the first results, or a glyph drawn as one value: HoloViews
 
     def _summary(self, evaluated, grid):
         return self.state.summary()
-
-    @staticmethod
-    def _content(grid, verdict, height):
-        selected = None
-        if grid is not None and verdict:
-            dep = pd.Timestamp(verdict["departure"])
-            day = (dep.normalize() - pd.Timestamp(grid["date"].values[0])).days
-            if 0 <= day < grid.sizes["date"]:
-                selected = (day, dep.hour)
-        return (plots.window_cells(grid, selected=selected, height=height)
-                * plots.window_titles(grid))
 
     def _on_tap(self, x=None, y=None):
         if x is None or y is None:
@@ -208,9 +328,15 @@ class TripView(pn.viewable.Viewer):
                  for _ in range(5)]
         bodies = [hv.DynamicMap(pn.bind(self._body, i, st.param.trip), cache_size=1)
                   for i in range(5)]
-        marks = [hv.DynamicMap(pn.bind(self._marks, i, st.param.trip, st.param.verdict),
-                               cache_size=1) for i in range(2)]
-        # Limits and failure are their own layers: a limit change redraws them, not the data.
+        # Limits and failure are their own layers, drawn with the trip; a new verdict (limits,
+        # failure) sends their new columns to the browser (_on_verdict), nothing else.
+        self._limit_sources = [_LiveSources() for _ in range(2)]
+        self._failure_sources = [_LiveSources() for _ in range(2)]
+        self._y_ranges = [[] for _ in range(2)]
+        marks = [hv.DynamicMap(pn.bind(self._marks, i, st.param.trip), cache_size=1)
+                 for i in range(2)]
+        self._marks_maps = marks
+        st.param.watch(self._on_verdict, ["verdict"])
         self._dmaps = [(spans[i] * bodies[i] * marks[i] if i < 2 else spans[i] * bodies[i])
                        .opts(**plots.trip_panel_options(i)) for i in range(5)]
         self._pointers = []
@@ -230,9 +356,31 @@ class TripView(pn.viewable.Viewer):
             self._cached = (trip, plots.trip_bodies(trip))
         return self._cached[1][i]
 
-    @staticmethod
-    def _marks(i, trip, verdict):
-        return plots.trip_marks(trip, verdict)[i]
+    def _marks(self, i, trip):
+        limit, failure = plots.trip_marks(trip, self.state.verdict)[i].values()
+
+        def keep_range(plot, element):
+            y_range = plot.handles.get("y_range")
+            if y_range is not None and not any(r is y_range for r in self._y_ranges[i]):
+                self._y_ranges[i].append(y_range)
+
+        return (limit.opts(hooks=[self._limit_sources[i].hook, keep_range])
+                * failure.opts(hooks=[self._failure_sources[i].hook]))
+
+    def _on_verdict(self, *events):
+        marks = plots.trip_mark_columns(self.state.trip, self.state.verdict)
+        for i, (limit, failure) in enumerate(marks):
+            if self._limit_sources[i].patch(limit) and self._failure_sources[i].patch(failure):
+                values = next(v for k, v in limit.items() if k != "time")
+                top = np.nanmax(values, initial=-np.inf)
+                for y_range in self._y_ranges[i]:
+                    if y_range.document is not None and np.isfinite(top) and (
+                            y_range.end is not None and top >= y_range.end):  # fmt: skip
+                        # a raised limit stays in view (the axis was fitted to the old one)
+                        _in_document(y_range.document, partial(
+                            setattr, y_range, "end", top + 0.08 * (top - (y_range.start or 0))))
+                continue
+            self._marks_maps[i].event()  # no live plot to patch: redraw through HoloViews
 
     @staticmethod
     def _title(verdict):
@@ -577,3 +725,192 @@ def build_report(state: PlanState) -> str:
     # a script of the app's static route that a file opened offline cannot reach).
     text = re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", text)
     return re.sub(r"<script[^>]+src=\"[^\"]*\"[^>]*>\s*</script>", "", text)
+
+
+# --------------------------------------------------------------------------------------------
+# Speed adaptation, route choice, validation (issue 10)
+# --------------------------------------------------------------------------------------------
+def _share(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+class AdaptationView(pn.viewable.Viewer):
+    """Speed-adaptation controls (on/off, MSI or MSDV, target, floor speed, transits), an
+    Apply button that re-runs the trips, and the comparison with the planned speeds."""
+
+    def __init__(self, state: PlanState, adaptation: AdaptationState, **params):
+        super().__init__(**params)
+        self.state, self.adaptation = state, adaptation
+        ad, w = adaptation, pn.widgets
+        self._button = w.Button(name="Apply and re-run", button_type="primary",
+                                disabled=state.param.running, css_classes=["owm-adapt-apply"])
+        self._button.on_click(self._on_apply)
+        self._layout = pn.Card(
+            pn.pane.Markdown("The skipper slows down (never below the floor) while the comfort "
+                             "target would be exceeded; later arrivals mean later returns.",
+                             margin=(0, 10)),
+            w.Checkbox.from_param(ad.param.enabled, css_classes=["owm-adapt-enabled"]),
+            w.Select.from_param(ad.param.measure, css_classes=["owm-adapt-measure"]),
+            w.FloatInput.from_param(ad.param.target, css_classes=["owm-adapt-target"]),
+            w.FloatInput.from_param(ad.param.floor_kn, css_classes=["owm-adapt-floor"]),
+            w.CheckBoxGroup.from_param(ad.param.phases, inline=True,
+                                       css_classes=["owm-adapt-phases"]),
+            self._button,
+            pn.pane.Markdown(pn.bind(self._text, ad.param.summary),
+                             css_classes=["owm-adapt-summary"], sizing_mode="stretch_width"),
+            title="Speed adaptation", sizing_mode="stretch_width", css_classes=["owm-adapt"])
+
+    async def _on_apply(self, event):
+        await self.adaptation.apply()
+
+    @staticmethod
+    def _text(summary):
+        if not summary:
+            return "Speed adaptation is off: the trips sail the planned speeds."
+        s = summary
+        over = (f"; **{s['over_time']}** adapted trip(s) back later than the time at sea "
+                "allows (not feasible)" if s["over_time"] else "")
+        return (f"**Adapted** ({html.escape(s['rule'])}) **vs planned speeds**, "
+                f"{s['n']} departures: success **{_share(s['success'][0])}** vs "
+                f"{_share(s['success'][1])}; feasible sail-out {_share(s['sail_out'][0])} vs "
+                f"{_share(s['sail_out'][1])}; extra transit time mean "
+                f"{s['extra_mean_min']:.1f} min, max {s['extra_max_min']:.1f} min{over}.")
+
+    def __panel__(self):
+        return self._layout
+
+
+class RouteChoiceView(pn.viewable.Viewer):
+    """Per departure the route chosen among the scenario's candidates
+    (:func:`owm_panel.compare.route_choice`), how often each is chosen and the gain in success
+    rate over the fixed route; says so plainly when the scenario has no alternatives."""
+
+    def __init__(self, state: PlanState, routes: RouteChoiceState, **params):
+        super().__init__(**params)
+        self.state, self.routes = state, routes
+        sc, w = state.scenario, pn.widgets
+        self._button = w.Button(name="Compare routes", button_type="primary",
+                                disabled=state.param.running, css_classes=["owm-routes-run"])
+        self._button.on_click(self._on_run)
+        self._table = w.Tabulator(routes.table(), show_index=False, disabled=True,
+                                  layout="fit_data_table", pagination="local", page_size=20,
+                                  css_classes=["owm-routes-table"])
+        routes.param.watch(self._on_result, ["result"])
+        available = pn.bind(lambda *_: routes.available, sc.param.route_alternatives)
+        self._layout = pn.Column(
+            pn.pane.Markdown(pn.bind(self._intro, sc.param.route_alternatives),
+                             css_classes=["owm-routes-intro"], sizing_mode="stretch_width"),
+            pn.Row(w.Select.from_param(routes.param.criterion, width=200), self._button,
+                   visible=available),
+            pn.pane.Markdown(pn.bind(self._note, routes.param.note), css_classes=[
+                "owm-routes-note"]),
+            pn.pane.Alert(routes.param.error, alert_type="danger",
+                          visible=pn.bind(bool, routes.param.error),
+                          css_classes=["owm-routes-error"], sizing_mode="stretch_width"),
+            pn.pane.Markdown(pn.bind(self._summary, routes.param.result),
+                             css_classes=["owm-routes-summary"], sizing_mode="stretch_width"),
+            self._table, css_classes=["owm-routes"], sizing_mode="stretch_width")
+
+    async def _on_run(self, event):
+        await self.routes.run()
+
+    def _on_result(self, *events):
+        self._table.value = self.routes.table()
+
+    @staticmethod
+    def _intro(alternatives):
+        if not alternatives:
+            return ("### Route choice\nThis scenario has **no alternative routes** "
+                    "(`route.alternatives` is empty): there is nothing to choose from. "
+                    "`samples/horns_rev3_hindcast_route_choice.toml` has one.")
+        return (f"### Route choice\nThe plan's route and {len(alternatives)} alternative(s) "
+                "(dashed on the map); per departure the one with the gentlest sail-out among "
+                "those that fit the time at sea is chosen.")
+
+    @staticmethod
+    def _note(note):
+        return html.escape(note)
+
+    def _summary(self, result):
+        if result is None:
+            return ""
+        a = result.attrs
+        counts = ", ".join(f"{html.escape(k)} {v}×" for k, v in self.routes.counts().items())
+        return (f"Chosen ({html.escape(str(a['criterion']))}): {counts} of "
+                f"{result.sizes['trip']} departures. Success rate with the choice "
+                f"**{100 * float(a['success_rate_choice']):.1f} %**, on the fixed route "
+                f"{100 * float(a['success_rate_fixed']):.1f} %: gain "
+                f"**{100 * self.routes.gain():+.1f} points**.")
+
+    def __panel__(self):
+        return self._layout
+
+
+class ValidationView(pn.viewable.Viewer):
+    """Upload a measured motion log (CSV or NMEA text) and compare it with the predictions of
+    the current scenario: bias, rmse, scatter index, correlation, the go/no-go confusion and
+    predicted-vs-measured scatter plots."""
+
+    def __init__(self, state: PlanState, validation: ValidationState, **params):
+        super().__init__(**params)
+        self.state, self.validation = state, validation
+        va, w = validation, pn.widgets
+        self._upload = w.FileInput(accept=".csv,.txt,.nmea,.log", multiple=False,
+                                   css_classes=["owm-log-upload"],
+                                   description=f"A motion log (≤ {MAX_LOG_BYTES // 2**20} MB): "
+                                               "CSV or NMEA $PASHR + $GPGGA + $GPZDA")
+        self._upload.param.watch(self._on_upload, ["value"])
+        plots_ = [pn.pane.HoloViews(hv.DynamicMap(pn.bind(self._scatter, q, va.param.result)),
+                                    linked_axes=False, css_classes=[f"owm-validation-{q}"])
+                  for q in ("bow_heave", "msi")]
+        self._layout = pn.Column(
+            pn.pane.Markdown(
+                "### Validation against measured motions\nUpload a motion log: "
+                "`time,lon,lat,heave_m,roll_deg,pitch_deg` CSV (heave up, roll starboard "
+                "down, pitch bow down) or NMEA text. It is cut into windows and each window's "
+                "measured bow heave and MSI are compared with the tool's prediction at its "
+                "time, place, course and speed, with the current scenario's data and vessel.",
+                sizing_mode="stretch_width"),
+            pn.Row(self._upload, w.Select.from_param(va.param.window, width=160)),
+            pn.Row(w.FloatInput.from_param(va.param.sensor_x, width=200),
+                   w.FloatInput.from_param(va.param.sensor_y, width=200)),
+            pn.pane.Alert(va.param.error, alert_type="danger",
+                          visible=pn.bind(bool, va.param.error),
+                          css_classes=["owm-log-error"], sizing_mode="stretch_width"),
+            pn.pane.Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
+                             css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
+            pn.Row(*plots_), css_classes=["owm-validation"], sizing_mode="stretch_width")
+
+    async def _on_upload(self, event):
+        if event.new is not None:
+            await self.validation.load(self._upload.filename, event.new)
+
+    @staticmethod
+    def _scatter(quantity, result):
+        return plots.validation_scatter(result.get("stats"), result.get("predicted"), quantity)
+
+    @staticmethod
+    def _text(result, name):
+        if not result:
+            return "No log compared yet."
+        cmp = result["comparison"]
+        rows = []
+        for q, label_ in (("bow_heave", "Bow heave [m]"), ("msi", "MSI [%]"),
+                          ("heave", "Heave [m]")):
+            c = cmp[q]
+            rows.append(f"| {label_} | {c['bias']:+.3f} | {c['rmse']:.3f} | "
+                        f"{100 * c['scatter_index']:.1f} % | {c['correlation']:.2f} | {c['n']} |")
+        d = cmp["decisions"]
+        msi, bow = result["limits"]
+        n = result["stats"].sizes["window"]
+        return (f"**{html.escape(name)}**: {n} windows of {result['stats'].attrs['window']}\n\n"
+                "| predicted − measured | bias | rmse | scatter index | r | n |\n"
+                "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+                f"Go/no-go (MSI ≤ {msi:g} %, bow heave ≤ {bow:.2f} m), shares of the windows "
+                f"with a known prediction: both go **{_share(d['true_positive'])}**, both no-go "
+                f"**{_share(d['true_negative'])}**, predicted go but measured no-go "
+                f"{_share(d['false_positive'])}, predicted no-go but measured go "
+                f"{_share(d['false_negative'])}.")
+
+    def __panel__(self):
+        return self._layout

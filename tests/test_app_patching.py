@@ -1,0 +1,110 @@
+"""Limit changes in the app send new columns to the plots' Bokeh sources instead of redrawing
+through HoloViews (issue 6, < 200 ms). The columns sent must be exactly what HoloViews would
+draw for the new data: each case draws element A, patches it with B's columns and compares
+the source with a fresh HoloViews drawing of B."""
+
+import asyncio
+import concurrent.futures
+
+import holoviews as hv
+import numpy as np
+import pytest
+from bokeh.document import Document
+
+from owm_panel.app import plots, views
+from owm_panel.app.state import PlanState, live_grid
+from owm_panel.windows import Criteria
+
+
+@pytest.fixture(scope="module")
+def plan():
+    state = PlanState()
+    # on a thread of its own: Playwright's sync API may run an event loop in this one
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, state.run()).result()
+    return state
+
+
+def _draw(element, hook=None):
+    """Render ``element`` into a document; return its data source."""
+    caught = {}
+
+    def keep(plot, el):
+        caught["source"] = plot.handles["source"]
+
+    element = element.opts(hooks=[keep] + ([hook] if hook else []))
+    plot = hv.renderer("bokeh").get_plot(element)
+    Document().add_root(plot.state)
+    return caught["source"]
+
+
+def _assert_same_source(patched, fresh):
+    assert set(patched.data) == set(fresh.data)
+    for name, value in fresh.data.items():
+        a, b = np.asarray(patched.data[name]), np.asarray(value)
+        if a.dtype.kind in "fM":
+            np.testing.assert_array_equal(a, b, err_msg=name)
+        else:
+            assert list(a) == list(b), name
+
+
+def _live(element):
+    live = views._LiveSources()
+    source = _draw(element, live.hook)
+    return live, source
+
+
+def test_window_cells_patched_like_a_fresh_drawing(plan):
+    grid = plan.grid
+    live, source = _live(plots.window_cells(grid, selected=(0, 8)))  # as the app draws it
+    stricter = live_grid(plan.last_run.grid, Criteria(msi_sail_out_limit=12.0, rungs=5))
+    assert live.patch(plots.window_cell_frame(stricter, selected=(1, 11)))
+    _assert_same_source(source, _draw(plots.window_cells(stricter, selected=(1, 11))))
+    # the limit moved cells from green to red
+    assert list(source.data["colour"]) != list(_draw(plots.window_cells(
+        grid, selected=(0, 8))).data["colour"])
+
+
+def test_titles_trip_marks_and_markers_patched_like_fresh_drawings(plan):
+    stricter = live_grid(plan.last_run.grid, Criteria(msi_sail_out_limit=12.0, rungs=5))
+    live, source = _live(plots.window_titles(plan.grid))
+    assert live.patch(plots.window_title_columns(stricter))
+    _assert_same_source(source, _draw(plots.window_titles(stricter)))
+    assert "≤ 12 %" in source.data["text"][1]
+
+    trip, verdict = plan.trip, plan.verdict
+    failing = {**verdict, "limits": (12.0, 0.8, 50.0), "failure": "sail-out MSI",
+               "failure_time": trip["time"].values[30]}
+    for i in range(2):
+        limit, failure = plots.trip_marks(trip, verdict)[i].values()
+        live_limit, limit_source = _live(limit)
+        live_failure, failure_source = _live(failure)
+        new_limit, new_failure = plots.trip_mark_columns(trip, failing)[i]
+        assert live_limit.patch(new_limit) and live_failure.patch(new_failure)
+        fresh_limit, fresh_failure = plots.trip_marks(trip, failing)[i].values()
+        _assert_same_source(limit_source, _draw(fresh_limit))
+        _assert_same_source(failure_source, _draw(fresh_failure))
+    assert len(failure_source.data["x"]) == 1  # the MSI panel shows the sail-out failure
+
+    live, source = _live(plots.vessel_marker(None))
+    assert live.patch(plots.vessel_marker_columns((7.8, 55.6)))
+    _assert_same_source(source, _draw(plots.vessel_marker((7.8, 55.6))))
+    live, source = _live(plots.failure_marker((7.9, 55.55)))
+    assert live.patch(plots.failure_marker_columns(None))
+    _assert_same_source(source, _draw(plots.failure_marker(None)))
+
+
+def test_a_glyph_value_drawn_as_one_constant_is_redrawn_not_patched(plan):
+    # every cell selected → constant outline columns → HoloViews draws one line colour
+    frame = plots.window_cell_frame(plan.grid)
+    live, source = _live(plots.window_cells(plan.grid))
+    assert "line_color" not in source.data  # no selection: the outline is one glyph value
+    assert not live.patch(plots.window_cell_frame(plan.grid, selected=(1, 11)))
+    assert list(source.data["edge"]) == list(frame["edge"])
+
+
+def test_a_source_needing_an_unknown_column_is_not_patched(plan):
+    live, source = _live(plots.window_titles(plan.grid))
+    before = dict(source.data)
+    assert not live.patch({"x": [0.0], "y": [1.0]})  # no "text": redraw instead
+    assert list(source.data["text"]) == list(before["text"])
