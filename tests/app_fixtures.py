@@ -208,3 +208,23 @@ def write_log_csv(log, path: Path) -> Path:
         strict=True)]
     path.write_text("\n".join(rows) + "\n", encoding="utf-8")
     return path
+
+
+def phase_max(trips, name, code):
+    """Per trip, the largest ``name`` over the steps of phase ``code`` (−inf if none)."""
+    import numpy as np
+
+    inside = trips["phase"].values == code
+    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
+
+
+def expected_summary(res, msi_out):
+    """The two counts the page's summary line must show for results ``res`` judged at an MSI
+    sail-out limit ``msi_out`` (the other limits at the sample's 0.60 m and 50 %)."""
+    t = res.trips
+    feasible = ((phase_max(t, "msi", 0) <= msi_out) & (phase_max(t, "bow_heave", 1) <= 0.6)
+                & (phase_max(t, "msi", 2) <= 50.0))
+    g = res.grid
+    hours = ((g["bow_heave_site"] <= 0.6) & (g["msi_max_out"] <= msi_out)).values
+    return (f"{int(feasible.sum())} of {feasible.size} departures feasible",
+            f"window grid: {int(hours.sum())} of {hours.size} hours workable")

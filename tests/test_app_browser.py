@@ -20,6 +20,8 @@ from app_fixtures import (  # noqa: F401  (fixtures)
     BOKEH_JS,
     _panel_state,
     browser_type_launch_args,
+    expected_summary,
+    phase_max,
     start_server,
     watch_offline,
 )
@@ -32,10 +34,6 @@ from owm_panel.windows import Criteria
 pytestmark = pytest.mark.browser
 TIMEOUT = 90_000  # [ms] a loaded CI machine builds a page slowly
 
-
-def phase_max(trips, name, code):
-    inside = trips["phase"].values == code
-    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
 
 
 @pytest.fixture(scope="module")

@@ -9,13 +9,14 @@ import time
 import urllib.request
 from urllib.parse import urljoin
 
-import numpy as np
 import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     LOOPBACK,
     _panel_state,
     browser_type_launch_args,
+    expected_summary,
+    phase_max,
     start_server,
     watch_offline,
 )
@@ -41,19 +42,6 @@ def forecast():
     return Scenario.from_toml(DEFAULT_SCENARIO).run()
 
 
-def phase_max(trips, name, code):
-    inside = trips["phase"].values == code
-    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
-
-
-def expected_summary(res, msi_out):
-    t = res.trips
-    feasible = ((phase_max(t, "msi", 0) <= msi_out) & (phase_max(t, "bow_heave", 1) <= 0.6)
-                & (phase_max(t, "msi", 2) <= 50.0))
-    g = res.grid
-    hours = ((g["bow_heave_site"] <= 0.6) & (g["msi_max_out"] <= msi_out)).values
-    return (f"{int(feasible.sum())} of {feasible.size} departures feasible",
-            f"window grid: {int(hours.sum())} of {hours.size} hours workable")
 
 
 def test_panel_serve_page_needs_nothing_off_the_machine(tmp_path):

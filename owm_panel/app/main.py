@@ -147,7 +147,16 @@ _MALLOC_TRIM = _malloc_trim()
 def _release_memory():
     """Give the heap that discarded sessions freed back to the system: glibc keeps freed
     memory in its arenas (the worker threads of runs each have one), so without this the
-    server stays at the size of its busiest moment."""
+    server stays at the size of its busiest moment.
+
+    HoloViews' options lookup cache (keyed by the id of each custom options tree, never
+    pruned) holds every plot's options, hooks included, and the hooks of the views are bound
+    to their session: clearing it lets the discarded sessions go (it refills on demand).
+    """
+    from holoviews.core.options import Store
+
+    for cache in Store._lookup_cache.values():
+        cache.clear()
     gc.collect()
     if _MALLOC_TRIM is not None:
         _MALLOC_TRIM(0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import io
 import re
+import weakref
 from functools import partial
 
 import holoviews as hv
@@ -80,8 +81,18 @@ class _LiveSources:
 
     def __init__(self):
         self.sources = []  # (source, {source column: element column})
+        # HoloViews keeps every hook in module-level option trees for the server's life: the
+        # hook holds this object weakly, so that a discarded session can be freed.
+        capture = weakref.WeakMethod(self._capture)
 
-    def hook(self, plot, element):
+        def hook(plot, element):
+            method = capture()
+            if method is not None:
+                method(plot, element)
+
+        self.hook = hook
+
+    def _capture(self, plot, element):
         source = plot.handles.get("source")
         if source is not None:  # a first drawing, or HoloViews redrew it (same source)
             self.sources = [(s, n) for s, n in self.sources if s is not source]
@@ -359,10 +370,13 @@ class TripView(pn.viewable.Viewer):
     def _marks(self, i, trip):
         limit, failure = plots.trip_marks(trip, self.state.verdict)[i].values()
 
+        view = weakref.ref(self)  # hooks outlive their session (see _LiveSources)
+
         def keep_range(plot, element):
-            y_range = plot.handles.get("y_range")
-            if y_range is not None and not any(r is y_range for r in self._y_ranges[i]):
-                self._y_ranges[i].append(y_range)
+            y_range, me = plot.handles.get("y_range"), view()
+            kept = [] if me is None else me._y_ranges[i]
+            if me is not None and y_range is not None and not any(r is y_range for r in kept):
+                kept.append(y_range)
 
         return (limit.opts(hooks=[self._limit_sources[i].hook, keep_range])
                 * failure.opts(hooks=[self._failure_sources[i].hook]))
