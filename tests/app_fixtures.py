@@ -159,9 +159,11 @@ BOKEH_JS = r"""
     }
     return null;
   };
-  const source = (test) => all().find(m => m.type == 'ColumnDataSource' && test(m.data));
   const figureOf = (src) => all().find(m => m.type == 'Figure' &&
       m.renderers.some(r => r.data_source === src));
+  // the source a figure draws now (a redrawn plot may leave its old source in the document)
+  const source = (test) => all().find(m => m.type == 'ColumnDataSource' && test(m.data) &&
+      figureOf(m) !== undefined);
   // Page coordinates of data point (x, y) of the figure that draws `src`.
   const pixel = (src, x, y) => {
     const v = viewOf(figureOf(src));

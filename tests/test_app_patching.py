@@ -108,3 +108,36 @@ def test_a_source_needing_an_unknown_column_is_not_patched(plan):
     before = dict(source.data)
     assert not live.patch({"x": [0.0], "y": [1.0]})  # no "text": redraw instead
     assert list(source.data["text"]) == list(before["text"])
+
+
+def test_the_grid_drawn_before_the_first_results_follows_later_limit_changes():
+    """The page is drawn before its first run ends (no grid yet); after the run, a limit change
+    must reach the source the grid's figure draws now, not one a redraw left behind."""
+    import gc
+
+    from bokeh.models import Plot
+
+    from owm_panel.app import main, state
+
+    state._RUNS.clear()  # no results from an earlier test: the page opens empty
+    doc = Document()
+    page = main.create_app()
+    page.server_doc(doc)
+    plan = page.app_state
+    assert plan.grid is None
+    view = next(o for o in gc.get_objects()
+                if isinstance(o, views.WindowsView) and o.state is plan)
+
+    def drawn_colours():
+        sources = [r.data_source for f in doc.models if isinstance(f, Plot)
+                   for r in f.renderers if "block" in getattr(r, "data_source", {}).data]
+        assert len(sources) == 1
+        return list(sources[0].data["colour"])
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, plan.run()).result()
+    before = drawn_colours()
+    plan.scenario.msi_sail_out_limit = 12.0
+    after = drawn_colours()
+    want = plots.window_cell_frame(plan.grid, selected=view._selected())["colour"].tolist()
+    assert after == want and after != before

@@ -80,7 +80,7 @@ class _LiveSources:
     """
 
     def __init__(self):
-        self.sources = []  # (source, {source column: element column})
+        self.sources = []  # (source, {source column: element column}, weakref to its plot)
         # HoloViews keeps every hook in module-level option trees for the server's life: the
         # hook holds this object weakly, so that a discarded session can be freed.
         capture = weakref.WeakMethod(self._capture)
@@ -94,14 +94,18 @@ class _LiveSources:
 
     def _capture(self, plot, element):
         source = plot.handles.get("source")
-        if source is not None:  # a first drawing, or HoloViews redrew it (same source)
-            self.sources = [(s, n) for s, n in self.sources if s is not source]
-            names = _source_names(element)
-            # HoloViews draws a style column whose values are all equal as one glyph value:
-            # new columns cannot change it, such a plot is redrawn instead (names = None)
-            complete = all(k in source.data for k in names if k not in element.dimensions(
-                label="name"))
-            self.sources.append((source, names if complete else None))
+        if source is None:
+            return
+        # a plot's first drawing, or HoloViews redrew it: keep only the source it draws now
+        # (a redraw may have replaced its glyph and source)
+        self.sources = [(s, n, p) for s, n, p in self.sources
+                        if s is not source and p() is not plot]  # fmt: skip
+        names = _source_names(element)
+        # HoloViews draws a style column whose values are all equal as one glyph value:
+        # new columns cannot change it, such a plot is redrawn instead (names = None)
+        complete = all(k in source.data for k in names if k not in element.dimensions(
+            label="name"))
+        self.sources.append((source, names if complete else None, weakref.ref(plot)))
 
     def reset(self):
         self.sources = []
@@ -110,12 +114,13 @@ class _LiveSources:
         """Send new ``columns`` (element column → values, e.g. a DataFrame) to every live
         source; False (nothing sent) if there is none or a source needs a column that
         ``columns`` lacks (then redraw instead)."""
-        self.sources = [(s, n) for s, n in self.sources if s.document is not None]
+        self.sources = [(s, n, p) for s, n, p in self.sources
+                        if s.document is not None and p() is not None]  # fmt: skip
         if not self.sources or any(n is None or set(n[k] for k in s.data if k in n)
                                    - set(columns) or set(s.data) - set(n)
-                                   for s, n in self.sources):  # fmt: skip
+                                   for s, n, _ in self.sources):  # fmt: skip
             return False
-        for source, names in self.sources:
+        for source, names, _ in self.sources:
             # the whole table: BokehJS redraws a glyph on a new table, not on some new columns
             _send(source, {k: np.asarray(columns[names[k]]) for k in source.data})
         return True
