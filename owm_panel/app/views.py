@@ -301,7 +301,9 @@ class WindowsView(pn.viewable.Viewer):
 
     def _on_change(self, *events):
         grid = self.state.grid
-        if self._shape() != self._drawn_shape:  # size and axes are fixed when first drawn
+        if self._shape() != self._drawn_shape or self._drawn_grid != (grid is not None):
+            # size and axes are fixed when first drawn; the first results (or none any more)
+            # get a new plot too, drawn as a page opened with results is
             self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
             self._pane.object = self._plot()
             return
@@ -310,8 +312,7 @@ class WindowsView(pn.viewable.Viewer):
                 and self._cells.patch(plots.window_cell_frame(grid, selected=self._selected()))
                 and self._titles.patch(plots.window_title_columns(grid))):
             return
-        self._drawn_grid = grid is not None
-        self.redraws += 1  # the first results, or a glyph drawn as one value: HoloViews
+        self.redraws += 1  # a glyph drawn as one value: redraw it through HoloViews
 
     def _summary(self, evaluated, grid):
         return self.state.summary()
