@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from app_fixtures import phase_max
 from pyproj import Geod
 from rao_fixtures import write_analytic_rao
 
@@ -70,12 +71,6 @@ def state(data_dir):
     assert st.error == ""
     assert run(st), st.error
     return st
-
-
-def phase_max(trips, name, code):
-    """Per-trip maximum of ``name`` over the steps of phase ``code``, from the raw steps."""
-    inside = trips["phase"].values == code
-    return np.where(inside, trips[name].values, -np.inf).max(axis=1)
 
 
 def expected_feasible(trips, *, out, bow, back):
