@@ -72,11 +72,16 @@ def main(argv=None):
     in_direct = time_engine(engine.DirectEngine)
     res, t_cached, c_cached = clocked(lambda: sc.run(window_grid=False))
     e_cached = in_cached["s"]
+    # the same run again: what a planner re-running the scenario pays (the first run of a
+    # process also pays the first touch of its memory, ~0.1-0.2 s of system time)
+    warm = [clocked(lambda: sc.run(window_grid=False))[1:] for _ in range(2)]
+    w_wall, w_cpu = min(t for t, _ in warm), min(c for _, c in warm)
     _, _, m_cached = timed(lambda: sc.run(window_grid=False))
     n = res.trips.sizes["trip"]
     print(f"hindcast, {n} trips × {res.trips.sizes['step']} steps of {sc.time_step_s:g} s")
     print(f"  cached engine : {t_cached:7.2f} s wall, {c_cached:6.2f} s CPU, peak "
           f"{m_cached:5.0f} MiB (trips + evaluation; target < 5 s, < 2 GB)")
+    print(f"  cached, again : {w_wall:7.2f} s wall, {w_cpu:6.2f} s CPU (best of 2 more runs)")
     _, t_grid, _ = timed(lambda: sc.window_grid(met, bathy, eng))
     print(f"  window grid   : {t_grid:7.2f} s (transits departing every working hour)")
     if not args.skip_direct:
@@ -84,7 +89,8 @@ def main(argv=None):
         res_d, t_direct, c_direct = clocked(lambda: sc.run(window_grid=False))
         print(f"  direct engine : {t_direct:7.2f} s wall, {c_direct:6.2f} s CPU")
         print(f"  cached/direct : {c_direct / c_cached:7.1f} × faster in CPU time "
-              f"({t_direct / t_cached:.1f} × wall; whole run; target ≥ 20×)")
+              f"({t_direct / t_cached:.1f} × wall; whole run; target ≥ 20×); "
+              f"{c_direct / w_cpu:.1f} × with the cached run again")
         e_direct = in_direct["s"]
         print(f"  engine alone  : cached {e_cached:.2f} s, direct {e_direct:.2f} s CPU → "
               f"{e_direct / e_cached:.1f} × (the rest — sampling, de-duplication, bookkeeping — "

@@ -10,7 +10,7 @@ Run from the project root on one core::
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_sampling.py
 
-Targets (issue 3): ≥ 5× faster than xarray and < 1 s.
+Targets (issue 3): ≥ 5× faster than xarray and < 1 s (aim: ≤ 0.8 s CPU).
 """
 
 from __future__ import annotations
@@ -91,26 +91,37 @@ def main() -> None:
         cpu = min(cpu, time.process_time() - start_cpu)
 
     layers = metocean._components(ds)
-    start = time.perf_counter()
-    theirs = layers.interp(
+    start, start_cpu = time.perf_counter(), time.process_time()
+    comp = layers.interp(
         time=xr.DataArray(times, dims="point"),
         latitude=xr.DataArray(plat, dims="point"),
         longitude=xr.DataArray(plon, dims="point"),
         method="linear",
     )
-    theirs = metocean._from_components(theirs)
-    naive = time.perf_counter() - start
+    theirs = metocean._from_components(comp)
+    naive, naive_cpu = time.perf_counter() - start, time.process_time() - start_cpu
 
-    # where every corner has data the two must agree (xarray has no NaN renormalisation)
+    # where every corner has data the two must agree (xarray has no NaN renormalisation):
+    # to the last bit or so for the float64 layers, to float32 round-off for the directions
+    # (rebuilt from float32 unit vectors)
     both = np.isfinite(theirs["hs_sea"].values)
-    worst = max(
-        float(np.nanmax(np.abs(ours[v][both] - theirs[v].values[both])))
-        for v in ("hs_sea", "tp_swell", "water_level", "current_speed")
-    )
+
+    def worst(names):
+        return max(float(np.nanmax(np.abs(ours[v][both] - theirs[v].values[both])))
+                   for v in names)  # fmt: skip
+
+    exact = worst(("hs_sea", "tp_sea", "hs_swell", "tp_swell", "wind_speed", "water_level",
+                   "current_speed"))
+    # an interpolated unit vector shorter than 0.1 (opposed corners) has an ill-defined angle
+    long_ = np.hypot(*(comp[f"dir_sea__{c}"].values for c in ("sin", "cos"))) > 0.1
+    angle = float(np.nanmax(np.abs((ours["dir_sea"][both & long_] - theirs["dir_sea"].values[
+        both & long_] + 180.0) % 360.0 - 180.0)))  # fmt: skip
     print(f"owm_panel.metocean.sample : {best:7.3f} s  (best of 3; CPU {cpu:.3f} s)")
-    print(f"xarray.Dataset.interp     : {naive:7.3f} s")
-    print(f"ratio                     : {naive / best:7.1f}× faster "
-          f"(targets: ≥ 5×, < 1 s); max |difference| {worst:.2e}")
+    print(f"xarray.Dataset.interp     : {naive:7.3f} s  (CPU {naive_cpu:.3f} s)")
+    print(f"ratio                     : {naive / best:7.1f}× faster in wall time, "
+          f"{naive_cpu / cpu:.1f}× in CPU time (targets: ≥ 5×, < 1 s)")
+    print(f"max |difference|          : float64 layers {exact:.2e}; dir_sea {angle:.2e}° "
+          "(float32 unit vectors; where the mean vector is longer than 0.1)")
 
 
 if __name__ == "__main__":

@@ -99,10 +99,11 @@ class SeaStates:
 
     def unknown(self):
         """True where a state cannot be computed: NaN depth or speed, or NaN Tp/β where Hs > 0."""
-        part = np.isnan(self.hs) | (
-            (np.nan_to_num(self.hs) > 0) & (np.isnan(self.tp) | np.isnan(self.beta))
-        )
-        return part.any(axis=1) | np.isnan(self.speed) | np.isnan(self.depth)
+        out = np.isnan(self.speed) | np.isnan(self.depth)
+        for p in range(self.hs.shape[1]):  # partition by partition: long contiguous loops
+            hs = self.hs[:, p]
+            out |= np.isnan(hs) | ((hs > 0) & (np.isnan(self.tp[:, p]) | np.isnan(self.beta[:, p])))
+        return out
 
     def take(self, sl):
         return SeaStates(self.hs[sl], self.tp[sl], self.beta[sl], self.speed[sl], self.depth[sl])
@@ -503,8 +504,61 @@ def _axis_points(grid, x, *, periodic=False):
 
     A periodic (heading) axis is expected padded with its first node repeated after the last
     (:func:`_pad_heading`), so that the upper node is always the next one; it never clamps."""
-    i0, _, w1, clamped = _weights(grid, x, periodic=360.0 if periodic else None)
-    return i0, w1, clamped
+    return _TableAxis(grid, periodic=periodic)(x)
+
+
+class _TableAxis:
+    """:func:`_axis_points` on one table axis, prepared once: the semantics of
+    :func:`owm_panel.vessel.linear_weights` (clamped to the ends and flagged, or wrapped over
+    360°; NaN gives weight NaN) without a binary search per point. A uniform axis (headings,
+    ln Tp, the RAO speeds) takes node and weight from u = (x − g₀)/Δ directly (exact to
+    round-off, all the cached tables need); others use :class:`owm_panel.grids.Axis`."""
+
+    def __init__(self, grid, *, periodic=False):
+        g = np.asarray(grid, dtype=float).ravel()
+        self.periodic = periodic
+        self.g = g
+        if g.size > 1:
+            nodes = np.append(g, g[0] + 360.0) if periodic else g
+            diff = np.diff(nodes)
+            self.uniform = bool(np.allclose(diff, diff[0], rtol=1e-9, atol=0.0))
+            self.step = float(nodes[-1] - nodes[0]) / (nodes.size - 1)
+            self.last = nodes.size - 2  # highest lower node
+            self.axis = grids.Axis(nodes)
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        g = self.g
+        has_nan = bool(np.isnan(np.add.reduce(x, axis=None)))  # one pass; mask only if needed
+        nan = np.isnan(x) if has_nan or g.size == 1 else None
+        if g.size == 1:
+            zero = np.zeros(x.shape, dtype=np.intp)
+            same = np.mod(x - g[0], 360.0) == 0 if self.periodic else x == g[0]
+            return zero, np.where(nan, np.nan, 0.0), ~same & ~nan
+        if self.periodic:
+            xw = np.mod(x - g[0], 360.0)
+            clamped = np.zeros(x.shape, dtype=bool)
+        else:
+            clamped = (x < g[0]) | (x > g[-1])
+            xw = np.clip(x, g[0], g[-1])
+            xw -= g[0]
+        if has_nan:
+            xw[nan] = 0.0
+        if self.uniform:
+            u = xw
+            u /= self.step
+            i0 = np.minimum(u.astype(np.intp), self.last)  # u ≥ 0: truncation is floor
+            w1 = u
+            w1 -= i0
+            np.clip(w1, 0.0, 1.0, out=w1)
+        else:
+            xw += g[0]
+            i0, w1 = self.axis.weights(xw)
+            if self.periodic:
+                np.clip(w1, 0.0, 1.0, out=w1)
+        if has_nan:
+            w1[nan] = np.nan
+        return i0, w1, clamped
 
 
 def _pad_heading(tab, axis=2):
@@ -512,12 +566,29 @@ def _pad_heading(tab, axis=2):
     return np.concatenate([tab, tab.take([0], axis=axis)], axis=axis)
 
 
-def _quadrilinear(tab, axis_points):
+def _quadrilinear(tab, axis_points, *, tables=None):
     """Linear interpolation of a heading-padded ``tab[d, s, h, t, :]`` at per-state points
-    given per axis by :func:`_axis_points`: (n_quantity, n) in the table's dtype."""
-    flat = tab.reshape(-1, tab.shape[-1])
+    given per axis by :func:`_axis_points`: (n_quantity, n) in the table's dtype. ``tables``:
+    the same values as :func:`owm_panel.grids.split_columns` of the flat table (then a list
+    of results, one per table)."""
+    flat = tab.reshape(-1, tab.shape[-1]) if tables is None else tables
     return grids.multilinear(flat, tab.shape[:4], [i for i, _, _ in axis_points],
                              [w for _, w, _ in axis_points], stencil_bad=False)  # fmt: skip
+
+
+#: Moment tables recently loaded or built, by cache file: a scenario that runs again (the app,
+#: a sweep) reuses them without reading the file, as long as the file is unchanged.
+_LOADED: dict = {}
+_LOADED_MAX = 4
+
+
+def _signature(path):
+    """(size, mtime) of a cache file, None if there is none."""
+    try:
+        st = os.stat(path)
+    except (OSError, TypeError):
+        return None
+    return st.st_size, st.st_mtime_ns
 
 
 class CachedEngine:
@@ -579,14 +650,36 @@ class CachedEngine:
         if cache:
             root = Path(cache) if not isinstance(cache, bool) else _cache_dir()
             path = root / f"moments-{self.key}.npz"
-        self.partial, self.wf = self._load(path)
-        if self.partial is None:
-            self.partial, self.wf = self._build(progress)
+        loaded = _LOADED.get(path) if path is not None else None
+        if loaded is not None and loaded[0] != _signature(path):
+            loaded = None  # the file changed (or went) since: read it again
+        if loaded is None:
+            partial, wf = self._load(path)
+            if partial is None:
+                partial, wf = self._build(progress)
+                if path is not None:
+                    _atomic_save_npz(path, partial=partial, wf=wf)
+            # the interpolation reads the heading wrap from padded copies (in memory only),
+            # the partial moments from tables of fast gather rows (grids.split_columns)
+            partial_padded = _pad_heading(partial)
+            arrays = (partial, wf, partial_padded, _pad_heading(wf),
+                      grids.split_columns(partial_padded.reshape(-1, partial.shape[-1])))
+            for a in arrays[:4]:
+                a.flags.writeable = False  # shared between engines of the same content
+            loaded = (_signature(path), arrays)
             if path is not None:
-                _atomic_save_npz(path, partial=self.partial, wf=self.wf)
-        # the interpolation reads the heading wrap from padded copies (kept in memory only)
-        self._partial_padded = _pad_heading(self.partial)
-        self._wf_padded = _pad_heading(self.wf)
+                while len(_LOADED) >= _LOADED_MAX:
+                    _LOADED.pop(next(iter(_LOADED)))
+                _LOADED[path] = loaded
+        loaded = loaded[1]
+        self.partial, self.wf, self._partial_padded, self._wf_padded, self._partial_tables = loaded
+        self._axes = {
+            "depth": _TableAxis(self.depth), "wf_depth": _TableAxis(self.wf_depth),
+            "speed": _TableAxis(self.speed), "wf_speed": _TableAxis(self.wf_speed),
+            "heading": _TableAxis(self.heading, periodic=True),
+            "wf_heading": _TableAxis(self.wf_heading, periodic=True),
+            "tp": _TableAxis(self._log_tp),
+        }
 
     def _load(self, path):
         if path is None or not path.exists():
@@ -666,24 +759,41 @@ class CachedEngine:
         speed = np.maximum(states.speed, 0.0)
         clamped |= states.speed < 0
         # depth and speed are shared by a state's partitions, Tp by the two tables
-        on_depth = [_axis_points(g, states.depth) for g in (self.depth, self.wf_depth)]
-        on_speed = [_axis_points(g, speed) for g in (self.speed, self.wf_speed)]
-        clamped |= (on_depth[0][2] | on_speed[0][2]) & (np.nan_to_num(states.hs) > 0).any(axis=1)
+        ax = self._axes
+        on_depth = [ax[g](states.depth) for g in ("depth", "wf_depth")]
+        on_speed = [ax[g](speed) for g in ("speed", "wf_speed")]
+        wet = np.zeros(n, dtype=bool)  # any partition with Hs > 0 (NaN is not)
+        for p in range(states.hs.shape[1]):
+            wet |= states.hs[:, p] > 0
+        clamped |= (on_depth[0][2] | on_speed[0][2]) & wet
+        rows = [(k, r) for k, tab in enumerate(self._partial_tables) for r in range(tab.shape[1])]
+        tp_calm = float(self.tp[0])
         for p in range(states.hs.shape[1]):
             hs = np.nan_to_num(states.hs[:, p])
-            live = np.nonzero(hs > 0)[0]
-            if live.size == 0:
+            calm = ~(hs > 0)
+            n_live = n - int(np.count_nonzero(calm))
+            if n_live == 0:
                 continue
+            if n_live >= 0.75 * n:
+                # nearly every state has this partition: interpolate all of them in place (calm
+                # ones at a harmless table node, weighted by Hs² = 0) rather than a subset
+                live = slice(None)
+                tp = np.where(calm, tp_calm, states.tp[:, p])
+                beta = np.where(calm, 0.0, states.beta[:, p])
+                ds = [tuple((a[0], a[1], None) for a in pair)
+                      for pair in zip(on_depth, on_speed, strict=True)]  # fmt: skip
+            else:
+                live = np.flatnonzero(~calm)
+                tp, beta = states.tp[live, p], states.beta[live, p]
+                ds = [tuple((a[0][live], a[1][live], None) for a in pair)
+                      for pair in zip(on_depth, on_speed, strict=True)]  # fmt: skip
             h2 = hs[live] ** 2
-            beta = states.beta[live, p]
-            on_tp = _axis_points(self._log_tp, np.log(states.tp[live, p]))
+            on_tp = ax["tp"](np.log(tp))
             clamped[live] |= on_tp[2]
-            ds = [tuple((a[0][live], a[1][live], None) for a in pair)
-                  for pair in zip(on_depth, on_speed, strict=True)]  # fmt: skip
-            part = _quadrilinear(self._partial_padded, [
-                *ds[0], _axis_points(self.heading, beta, periodic=True), on_tp])
-            wfm = _quadrilinear(self._wf_padded, [
-                *ds[1], _axis_points(self.wf_heading, beta, periodic=True), on_tp])
+            values = _quadrilinear(self._partial_padded, [*ds[0], ax["heading"](beta), on_tp],
+                                   tables=self._partial_tables)  # fmt: skip
+            part = [values[k][r] for k, r in rows]
+            wfm = _quadrilinear(self._wf_padded, [*ds[1], ax["wf_heading"](beta), on_tp])
             for c, row in enumerate(m0_rows):
                 acc[row, live] += h2 * part[c]
             x = speed[live] * np.cos(np.deg2rad(beta))
@@ -691,18 +801,36 @@ class CachedEngine:
                 c0 = labels.index(f"{ch}.m0")
                 # partial moments (2,0),(1,1),(0,2),(4,0),(3,1),(2,2),(1,3),(0,4) of _PARTIALS
                 # in float64: the alternating Doppler polynomial cancels
-                pp = part[nch + 8 * q : nch + 8 * (q + 1)].astype(np.float64)
-                m2 = pp[0] - x * (2 * pp[1] - x * pp[2])
-                m4 = pp[3] - x * (4 * pp[4] - x * (6 * pp[5] - x * (4 * pp[6] - x * pp[7])))
+                pp = part[nch + 8 * q : nch + 8 * (q + 1)]
+
+                def horner(coefficients, pp=pp, x=x):
+                    """Σ c_j·(−x)^j·pp[j] by Horner's rule, in float64, in place."""
+                    (j, c), *rest = coefficients
+                    acc_ = pp[j].astype(np.float64)
+                    if c != 1:
+                        acc_ *= c
+                    for j, c in rest:
+                        acc_ *= x
+                        term = pp[j].astype(np.float64)
+                        if c != 1:
+                            term *= c
+                        np.subtract(term, acc_, out=acc_)
+                    return acc_
+
+                # m2 = p0 − x·(2·p1 − x·p2), m4 = p3 − x·(4·p4 − x·(6·p5 − x·(4·p6 − x·p7)))
+                m2 = horner([(2, 1), (1, 2), (0, 1)])
+                m4 = horner([(7, 1), (6, 4), (5, 6), (4, 4), (3, 1)])
                 m2 *= h2
                 m4 *= h2
                 acc[c0 + 1, live] += m2
                 acc[c0 + 2, live] += m4
-                acc[c0 + 3, live] += wfm[q] * m4
+                m4 *= wfm[q]
+                acc[c0 + 3, live] += m4
             if progress is not None:
                 progress(p + 1, states.hs.shape[1])
         acc[:, unknown] = np.nan
-        return np.ascontiguousarray(acc.T), clamped
+        # (n, n_moments) as a transposed view of the moment-major rows: no copy
+        return acc.T, clamped
 
 
 ENGINES = {"direct": DirectEngine, "cached": CachedEngine}
@@ -738,10 +866,13 @@ def motion_summary(tables: ResponseTables, moments, *, measure="mean_abs", msi_c
     col = {lab: i for i, lab in enumerate(tables.moment_labels)}
     m2 = moments[:, col[f"{msi_channel}.m2"]]
     m4 = moments[:, col[f"{msi_channel}.m4"]]
+    # comfort.msi_from_moments, with its frequency and acceleration kept rather than redone
+    frequency = comfort.mean_encounter_frequency(m2, m4)
+    acceleration = comfort.acceleration_from_m4(m4, measure=measure)
     out = {
-        "msi": comfort.msi_from_moments(m2, m4, measure=measure),
-        "frequency_msi": comfort.mean_encounter_frequency(m2, m4),
-        "acceleration_msi": comfort.acceleration_from_m4(m4, measure=measure),
+        "msi": comfort.msi(acceleration, frequency),
+        "frequency_msi": frequency,
+        "acceleration_msi": acceleration,
         "weighted_rms": np.sqrt(np.clip(moments[:, col[f"{msi_channel}.m4w"]], 0.0, None)),
     }
     out["msi_out_of_range"] = ~comfort.msi_in_fit_range(out["frequency_msi"]) & ~np.isnan(m2)

@@ -1,10 +1,15 @@
 """Multilinear interpolation on rectilinear grids, many points at once.
 
-One kernel serves the metocean sampler (time × latitude × longitude, float64, land as NaN) and
-the cached response engine (depth × speed × heading × Tp, float32 tables): a C-ordered grid is
-viewed as (cells, quantities), each point's 2ᵈ corner rows are gathered with one
-:meth:`numpy.ndarray.take` and contracted with the products of the per-axis weights, block by
-block so that the temporaries stay in cache.
+One kernel serves the metocean sampler (time × latitude × longitude, land as NaN) and the cached
+response engine (depth × speed × heading × Tp, float32 tables): a C-ordered grid is viewed as
+(cells, quantities), each point's 2ᵈ corner rows are gathered with :meth:`numpy.ndarray.take`
+and contracted with the products of the per-axis weights, block by block so that the
+temporaries stay in cache.
+
+The gather dominates, and numpy copies a row of 1, 2, 4, 8, 16 or 32 bytes with a fixed-size
+move but any other row with a call to ``memmove`` (about twice the cost per byte): a grid that
+is sampled more than once is best split once by :func:`split_columns` into tables of such rows
+(several tables, of any dtypes, share one call of :func:`multilinear`).
 
 Callers give, per axis, the lower bracketing index ``i`` with ``i + 1`` a valid node (clamp to
 ``n − 2`` with weight 1 at the upper end; a periodic axis is padded by its first node repeated
@@ -17,6 +22,8 @@ import numpy as np
 
 #: Points per block: the (block × 2ᵈ × quantities) gather stays within a few MB.
 BLOCK = 1 << 13
+#: Row sizes [bytes] that :meth:`numpy.ndarray.take` copies without ``memmove``.
+FAST_ROW_BYTES = (32, 16, 8, 4, 2, 1)
 
 
 def _steps(shape) -> tuple[list[int], list[int]]:
@@ -32,13 +39,121 @@ def corner_offsets(shape) -> np.ndarray:
                      for bits in np.ndindex(*([2] * len(shape)))], dtype=np.intp)  # fmt: skip
 
 
-def stencil_has_nan(stack: np.ndarray, shape) -> np.ndarray:
+def split_widths(n_quantities: int, itemsize: int) -> list[int]:
+    """Column counts of the tables that hold ``n_quantities`` values of ``itemsize`` bytes per
+    cell in rows of 32, 16, 8, … bytes (:data:`FAST_ROW_BYTES`), widest first."""
+    out, left = [], n_quantities
+    while left > 0:
+        width = next((b for b in FAST_ROW_BYTES if itemsize <= b <= left * itemsize
+                      and b % itemsize == 0), itemsize) // itemsize  # fmt: skip
+        out.append(width)
+        left -= width
+    return out
+
+
+def split_columns(stack: np.ndarray) -> list[np.ndarray]:
+    """The columns of ``stack`` (n_cells, n_quantities) as C-contiguous tables of
+    :func:`split_widths`, in column order: one copy, made once, that makes every later gather
+    cheaper (a 48-byte row costs 1.5× a 32-byte and a 16-byte one)."""
+    out, start = [], 0
+    for width in split_widths(stack.shape[1], stack.dtype.itemsize):
+        out.append(np.ascontiguousarray(stack[:, start : start + width]))
+        start += width
+    return out
+
+
+class Axis:
+    """Bracketing of many points on one ascending coordinate, prepared once per coordinate.
+
+    :meth:`weights` gives the lower bracketing index i and the weight w ∈ [0, 1] of node i + 1:
+    x = (1 − w)·coord[i] + w·coord[i + 1]; a point on the last node gets i = n − 2, w = 1.
+    A first guess comes from arithmetic — the node index itself on a uniform axis, otherwise a
+    look-up table over buckets of half the smallest spacing (so that the guess is at most one
+    node off) — and one correction step each way makes it exact: the same i as
+    :func:`numpy.searchsorted`, without its binary search per point. Axes whose table would be
+    large fall back to the search. ``x`` must lie in [coord[0], coord[−1]]; a single-node axis
+    gives i = 0, w = 0.
+    """
+
+    #: Largest look-up table of a non-uniform axis [buckets].
+    MAX_BUCKETS = 1 << 16
+
+    def __init__(self, coord: np.ndarray):
+        self.coord = coord
+        self.n = n = coord.size
+        self.integer = np.issubdtype(coord.dtype, np.integer)
+        self.lut = None
+        self.uniform = False
+        if n < 2:
+            return
+        diff = np.diff(coord)
+        if self.integer:
+            self.uniform = bool(np.all(diff == diff[0]))
+        else:
+            self.uniform = bool(np.allclose(diff, diff[0], rtol=1e-9, atol=0.0))
+        self.step = diff[0]
+        self.top = n - 2  # highest guess
+        if not self.uniform:
+            span = float(coord[-1] - coord[0])
+            bucket = float(diff.min()) / 2.0
+            # the table's bucket starts are rounded: keep that far below a bucket
+            scale = max(abs(float(coord[0])), abs(float(coord[-1])))
+            if bucket > 1e-9 * scale and span / bucket < self.MAX_BUCKETS:
+                n_bucket = int(np.ceil(span / bucket)) + 1
+                self.step = bucket
+                starts = coord[0] + bucket * np.arange(n_bucket)
+                self.lut = np.clip(np.searchsorted(coord, starts, side="right") - 1, 0, n - 2)
+                self.top = n_bucket - 1
+        # the correction compares with the nodes either side, never past the ends
+        self.lower = coord.astype(np.float64)
+        self.lower[0] = -np.inf
+        self.upper = coord[1:].astype(np.float64)
+        self.upper[-1] = np.inf
+        self.span = diff.astype(np.float64)
+
+    def weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lower bracketing index (intp) and upper-node weight (float64) of every ``x``."""
+        coord, n = self.coord, self.n
+        if n == 1:
+            return np.zeros(x.shape, dtype=np.intp), np.zeros(x.shape)
+        if self.uniform and self.integer:
+            i = (x - coord[0]) // self.step
+            i = np.clip(i, 0, n - 2).astype(np.intp)
+        elif self.uniform or self.lut is not None:
+            u = x - coord[0]
+            u = u.astype(np.float64) if self.integer else u
+            u /= self.step
+            i = u.astype(np.intp)  # u ≥ 0 inside the axis: truncation is the floor
+            np.clip(i, 0, self.top, out=i)
+            if self.lut is not None:
+                i = self.lut[i]
+            # rounding of the division may put a point one cell off; compare with the nodes
+            i -= x < self.lower[i]
+            i += x >= self.upper[i]
+        else:
+            i = np.clip(np.searchsorted(coord, x, side="right") - 1, 0, n - 2)
+        lo = coord[i]
+        if self.integer:
+            w = (x - lo).astype(np.float64)
+        else:
+            w = x - lo
+        w /= self.span[i]
+        return i, w
+
+
+def _tables(stack) -> tuple[list[np.ndarray], bool]:
+    if isinstance(stack, np.ndarray):
+        return [stack], True
+    return list(stack), False
+
+
+def stencil_has_nan(stack, shape) -> np.ndarray:
     """Per lower-corner cell: does its 2ᵈ interpolation stencil hold a NaN somewhere?
 
     Parameters
     ----------
-    stack : numpy.ndarray, shape (n_cells, n_quantities)
-        The grid, C-ordered over ``shape``.
+    stack : numpy.ndarray, shape (n_cells, n_quantities), or a sequence of them
+        The grid, C-ordered over ``shape`` (tables of the same cells: any of them counts).
     shape : sequence of int
         Nodes per axis.
 
@@ -47,23 +162,47 @@ def stencil_has_nan(stack: np.ndarray, shape) -> np.ndarray:
     numpy.ndarray of bool, shape (n_cells − reach,)
         With reach the offset of the far corner.
     """
-    bad = np.isnan(stack).any(axis=1)
+    tables, _ = _tables(stack)
+    n_cells = tables[0].shape[0]
+    bad = np.zeros(n_cells, dtype=bool)
+    for table in tables:
+        # one summing pass finds whether there is a NaN at all (an inf − inf sum only costs the
+        # exact check); the per-cell reduction runs only then
+        if np.isnan(np.add.reduce(table, axis=None)):
+            nan = np.isnan(table)
+            for k in range(table.shape[1]):
+                bad |= nan[:, k]
     offsets = corner_offsets(shape)
-    n_base = stack.shape[0] - int(offsets[-1])
+    n_base = n_cells - int(offsets[-1])
     out = bad[:n_base].copy()
     for offset in set(offsets.tolist()) - {0}:
         out |= bad[offset : offset + n_base]
     return out
 
 
-def multilinear(stack: np.ndarray, shape, index, weight, *, stencil_bad=None,
-                block: int = BLOCK) -> np.ndarray:  # fmt: skip
+def _corner_weights(weight, sl, dtype) -> np.ndarray:
+    """(2ᵈ, n) products of the per-axis weights of the points ``sl``, corners in the order of
+    :func:`corner_offsets` (points innermost: every product is one long vectorised loop)."""
+    w = None
+    for wa in weight:
+        wa = wa[sl].astype(dtype, copy=False)
+        pair = np.empty((2, wa.size), dtype=dtype)
+        np.subtract(1, wa, out=pair[0])
+        pair[1] = wa
+        w = pair if w is None else (w[:, None, :] * pair[None, :, :]).reshape(-1, wa.size)
+    return w
+
+
+def multilinear(stack, shape, index, weight, *, stencil_bad=None,
+                block: int = BLOCK):  # fmt: skip
     """Interpolate every quantity of a gridded ``stack`` at many points.
 
     Parameters
     ----------
-    stack : numpy.ndarray, shape (n_cells, n_quantities)
-        The grid, C-ordered over ``shape`` (float32 or float64; the result has its dtype).
+    stack : numpy.ndarray, shape (n_cells, n_quantities), or a sequence of them
+        The grid, C-ordered over ``shape`` (float32 or float64; each result has its table's
+        dtype). A sequence holds tables of the same cells (:func:`split_columns`, or layers of
+        different precisions), gathered one by one with shared indices and weights.
     shape : sequence of int
         Nodes per axis.
     index : sequence of numpy.ndarray of int, each shape (n_points,)
@@ -78,7 +217,7 @@ def multilinear(stack: np.ndarray, shape, index, weight, *, stencil_bad=None,
 
     Returns
     -------
-    numpy.ndarray, shape (n_quantities, n_points)
+    numpy.ndarray, shape (n_quantities, n_points), or a list of them (one per table)
         Quantity-major, so that each quantity is a contiguous row.
 
     Notes
@@ -87,38 +226,52 @@ def multilinear(stack: np.ndarray, shape, index, weight, *, stencil_bad=None,
 
     with :math:`w_c = \\prod_a w_a^{b_{c,a}} (1 - w_a)^{1 - b_{c,a}}` over the 2ᵈ corners;
     corners holding NaN are left out and the others renormalised (only for points whose
-    stencil holds a NaN); a point without any valid corner is NaN.
+    stencil holds a NaN); a point without any valid corner is NaN. The weights are formed in
+    float64 when any table is float64 (then rounded once for float32 tables).
+
+    The weights are formed corner-major, (corner, point): each product of the per-axis
+    weights is one long vectorised loop.
     """
+    tables, single = _tables(stack)
     n_axes = len(shape)
-    n_q = stack.shape[1]
     strides, _ = _steps(shape)
-    offsets = corner_offsets(shape)
+    offsets = corner_offsets(shape)[:, None]
     if stencil_bad is None:
-        stencil_bad = stencil_has_nan(stack, shape)
+        stencil_bad = stencil_has_nan(tables, shape)
     any_bad = stencil_bad is not False and bool(np.any(stencil_bad))
     n_points = index[0].size
-    dtype = stack.dtype
-    out = np.empty((n_q, n_points), dtype=dtype)
-    part = np.empty((min(block, n_points), n_q), dtype=dtype)
+    wdtype = np.result_type(*(t.dtype for t in tables))
+    outs = [np.empty((t.shape[1], n_points), dtype=t.dtype) for t in tables]
+    parts = [np.empty(min(block, n_points) * t.shape[1], dtype=t.dtype) if t.shape[1] > 4
+             else None for t in tables]
     for start in range(0, n_points, block):
         sl = slice(start, min(start + block, n_points))
         base = index[0][sl] * strides[0]
         for a in range(1, n_axes):
             base = base + index[a][sl] * strides[a]
-        w = np.ones((base.size, 1), dtype=dtype)
-        for a in range(n_axes):
-            wa = weight[a][sl].astype(dtype, copy=False)[:, None]
-            w = np.stack([w * (1 - wa), w * wa], axis=2).reshape(base.size, -1)
-        values = stack.take(base[:, None] + offsets, axis=0)  # (points, corners, quantities)
-        here = part[: base.size]
-        np.einsum("pc,pck->pk", w, values, out=here)
+        n = base.size
+        corners = offsets + base  # (corners, points)
+        weights = {wdtype: _corner_weights(weight, sl, wdtype)}
         rough = np.flatnonzero(stencil_bad[base]) if any_bad else ()
-        if len(rough):
-            v = values[rough]
-            valid = ~np.isnan(v)
-            num = np.einsum("pc,pck->pk", w[rough], np.where(valid, v, 0))
-            den = np.einsum("pc,pck->pk", w[rough], valid.astype(dtype))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                here[rough] = np.where(den > 0, num / den, np.nan)
-        out[:, sl] = here.T  # the block is in cache: a cheap transpose
-    return out
+        for table, out, part in zip(tables, outs, parts, strict=True):
+            dtype, n_q = table.dtype, table.shape[1]
+            w = weights.get(dtype)
+            if w is None:
+                w = weights[dtype] = weights[wdtype].astype(dtype)
+            values = table.take(corners, axis=0)  # (corners, points, quantities)
+            if n_q <= 4:
+                # a few quantities: one contraction per quantity, the points the long inner loop
+                for k in range(n_q):
+                    np.einsum("cp,cp->p", w, values[:, :, k], out=out[k, sl])
+            else:
+                here = part[: n * n_q].reshape(n, n_q)
+                np.einsum("cp,cpk->pk", w, values, out=here)
+                out[:, sl] = here.T  # the block is in cache: a cheap transpose
+            if len(rough):
+                v = values[:, rough]
+                valid = ~np.isnan(v)
+                num = np.einsum("cp,cpk->kp", w[:, rough], np.where(valid, v, 0))
+                den = np.einsum("cp,cpk->kp", w[:, rough], valid.astype(dtype))
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    out[:, start + rough] = np.where(den > 0, num / den, np.nan)
+    return outs[0] if single else outs

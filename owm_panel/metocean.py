@@ -188,10 +188,55 @@ def _bearing(east, north):
     """Bearing of the vector (east, north), clockwise from North in [0, 360). [°]"""
     if isinstance(east, xr.DataArray):
         return np.degrees(np.arctan2(east, north)) % 360.0
-    out = np.arctan2(east, north)
+    out = np.arctan2(east, north, dtype=np.float64)  # float64 also from float32 components
     np.degrees(out, out=out)
     np.add(out, 360.0, out=out, where=out < 0.0)  # in place: cheaper than % on millions
     return out
+
+
+#: atan(t) ≈ t·P(t²) on [0, 1], P of degree 7 (a least-squares minimax fit): 4e-8 rad, under
+#: the float32 round-off of its evaluation (1.1e-7 rad = 6e-6°). Highest power first.
+_ATAN_P = np.array([-0.0040562988977694975, 0.021869025740348477, -0.0559207727376487,
+                    0.09642790958403187, -0.13908850641140197, 0.19946607351573478,
+                    -0.3332986419075607, 0.9999993363638507], dtype=np.float32)  # fmt: skip
+_ATAN_BLOCK = 1 << 14
+
+
+def _bearing32(east, north) -> np.ndarray:
+    """:func:`_bearing` of float32 components, as float64 degrees within 1e-5° of it.
+
+    Sampled directions come from float32 unit vectors (accurate to ~1e-7), so numpy's
+    full-precision atan2 (scalar, ~30 ns a value) buys nothing: the octant reduction
+    t = min(|e|, |n|)/max(|e|, |n|) ∈ [0, 1], :data:`_ATAN_P` and the octant's reflection run as
+    vectorised float32 passes over cache-sized blocks (~4× faster). NaN stays NaN."""
+    shape = np.shape(east)
+    east = np.ascontiguousarray(east, dtype=np.float32).reshape(-1)
+    north = np.ascontiguousarray(north, dtype=np.float32).reshape(-1)
+    out = np.empty(east.size)
+    tiny = np.float32(np.finfo(np.float32).tiny)
+    for start in range(0, east.size, _ATAN_BLOCK):
+        sl = slice(start, start + _ATAN_BLOCK)
+        e, n = east[sl], north[sl]
+        ae, an = np.abs(e), np.abs(n)
+        t = np.minimum(ae, an)
+        big = np.maximum(ae, an)
+        np.maximum(big, tiny, out=big)  # (0, 0): t = 0, bearing 0
+        t /= big
+        u = t * t
+        poly = np.full_like(t, _ATAN_P[0])
+        for c in _ATAN_P[1:]:
+            poly *= u
+            poly += c
+        poly *= t
+        deg = out[sl]
+        np.multiply(poly, 180.0 / np.pi, out=deg)  # the first octant, in float64
+        # reflections without masks: x − copysign(x − d, s) is d where s ≥ 0, 2x − d where s < 0
+        np.subtract(an, ae, out=an)  # < 0 where |e| > |n|: 90° − d
+        for x, s in ((45.0, an), (90.0, n), (180.0, e + np.float32(0.0))):  # e + 0: −0 → +0
+            np.subtract(x, deg, out=deg)
+            np.copysign(deg, s, out=deg)
+            np.subtract(x, deg, out=deg)
+    return out.reshape(shape)
 
 
 def _coming_from(u, v):
@@ -1584,38 +1629,9 @@ def write_bathymetry(ds: xr.Dataset, path) -> Path:
 
 
 def _axis_weights(coord: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lower bracketing index i and weight w ∈ [0, 1] of ``x`` on an ascending ``coord``.
-
-    x = (1 − w)·coord[i] + w·coord[i + 1]; a point on the last node gets i = n − 2, w = 1.
-    Uniform axes use arithmetic (then one correction step), others :func:`numpy.searchsorted`.
-    ``x`` must lie in [coord[0], coord[−1]]. A single-node axis gives i = 0, w = 0.
-    """
-    n = coord.size
-    if n == 1:
-        return np.zeros(x.shape, dtype=np.intp), np.zeros(x.shape)
-    integer = np.issubdtype(coord.dtype, np.integer)
-    diff = np.diff(coord)
-    uniform = np.all(diff == diff[0]) if integer else np.allclose(diff, diff[0], rtol=1e-9,
-                                                                  atol=0.0)  # fmt: skip
-    if uniform:
-        if integer:
-            i = (x - coord[0]) // diff[0]
-        else:
-            i = np.floor((x - coord[0]) / diff[0])
-        i = np.clip(i, 0, n - 2).astype(np.intp)
-        if not integer:
-            # rounding of the division may put a node one cell off; compare with the nodes
-            i -= (x < coord[i]) & (i > 0)
-            i += (x >= coord[np.minimum(i + 1, n - 1)]) & (i < n - 2)
-    else:
-        i = np.clip(np.searchsorted(coord, x, side="right") - 1, 0, n - 2)
-    lo = coord[i]
-    span = coord[i + 1] - lo
-    if integer:
-        w = (x - lo).astype(np.float64) / span.astype(np.float64)
-    else:
-        w = (x - lo) / span
-    return i, w
+    """Lower bracketing index i and weight w ∈ [0, 1] of ``x`` on an ascending ``coord``
+    (:class:`owm_panel.grids.Axis`, for one set of points)."""
+    return grids.Axis(coord).weights(x)
 
 
 def _utc_naive(index: pd.DatetimeIndex) -> pd.DatetimeIndex:
@@ -1714,39 +1730,73 @@ def _label(ds: xr.Dataset, what: str) -> str:
     return f"{what} data"
 
 
-def _stack_layers(slab: xr.Dataset, names: Sequence[str], lead: Sequence[str], *,
-                  dtype=np.float64) -> tuple[np.ndarray, list[str]]:  # fmt: skip
-    """(n_cells, n_layers) array of the slab's interpolation layers, and the layer names.
+def _stack_layers(slab: xr.Dataset, names: Sequence[str], lead: Sequence[str]):
+    """The slab's interpolation layers as gather tables, and where each layer is.
 
-    Directions become (sin, cos) layers and currents (u, v) layers here, on the slab only;
-    variables lacking a dimension (a point series merged by hand) are broadcast; a member
-    dimension multiplies the layers (layer = variable × member)."""
-    arrays = dict(zip(slab.data_vars, xr.broadcast(*slab.data_vars.values()), strict=True))
-    columns: list[tuple[str, np.ndarray]] = []
-    for name in names:
-        da = arrays[name]
+    Returns ``(tables, layout)``: C-contiguous (n_cells, k) arrays, C-ordered over ``lead``,
+    each of one precision and of a fast gather row (:func:`owm_panel.grids.split_widths`), and
+    ``{layer: [(table, column), …]}`` with one entry per member. Directions become (sin, cos)
+    layers in :data:`_COMPONENT_DTYPE` and currents (u, v) layers, here, on the slab only; the
+    other layers stay float64. Variables lacking a dimension (a point series merged by hand)
+    are broadcast; a member dimension multiplies the layers (layer = variable × member)."""
+    data = [slab[name] for name in names]
+    if any(da.dims != tuple(lead) for da in data):
+        data = xr.broadcast(*data)
+    columns = {}
+    for name, da in zip(names, data, strict=True):
         extra = [d for d in da.dims if d not in lead]
         arr = np.asarray(da.transpose(*lead, *extra).values, dtype=np.float64)
-        columns.append((name, arr.reshape(-1, int(np.prod(arr.shape[len(lead):], dtype=int)))))
-    per = columns[0][1].shape[1]
+        columns[name] = arr.reshape(-1, int(np.prod(arr.shape[len(lead) :], dtype=int)))
+    n_cells, per = columns[names[0]].shape
     layer_names = _component_names(names)
-    values = dict(columns)
-    # written in place into the row-major stack; member layers stay adjacent per variable
-    stack = np.empty((columns[0][1].shape[0], len(layer_names), per), dtype=dtype)
-    column = {k: stack[:, j] for j, k in enumerate(layer_names)}
+    tables, layout = [], {}
+    for dtype in (np.dtype(np.float64), np.dtype(_COMPONENT_DTYPE)):
+        members = [k for k in layer_names if (_is_component(k) == (dtype != np.float64))]
+        where = []
+        for width in grids.split_widths(len(members) * per, dtype.itemsize):
+            where += [(len(tables), c) for c in range(width)]
+            tables.append(np.empty((n_cells, width), dtype=dtype))
+        for k, layer in enumerate(members):
+            layout[layer] = where[k * per : (k + 1) * per]
+
+    def column(layer):
+        """Write target of a layer: (n_cells, per) view, or a buffer copied by ``done``."""
+        where = layout[layer]
+        t, c = where[0]
+        if all(w == (t, c + j) for j, w in enumerate(where)):
+            return tables[t][:, c : c + per], None
+        return np.empty((n_cells, per), dtype=tables[t].dtype), where
+
+    def put(layer, fill):
+        target, where = column(layer)
+        fill(target)
+        for j, (t, c) in enumerate(where or ()):
+            tables[t][:, c] = target[:, j]
+
+    def radians(degrees):
+        # within ±π before rounding to float32, so that −10° and 350° give the same vector
+        rad = np.radians(degrees)
+        np.subtract(rad, 2.0 * np.pi, out=rad, where=rad > np.pi)
+        return rad.astype(_COMPONENT_DTYPE)
+
     for name in names:
         if name in _DIRECTIONS:
-            rad = np.radians(values[name])
-            np.sin(rad, out=column[f"{name}__sin"])
-            np.cos(rad, out=column[f"{name}__cos"])
-        elif name == "current_speed":
-            rad = np.radians(values["current_dir"])
-            np.multiply(values["current_speed"], np.sin(rad), out=column["current__u"])
-            np.multiply(values["current_speed"], np.cos(rad), out=column["current__v"])
+            rad = radians(columns[name])
+            put(f"{name}__sin", lambda out, rad=rad: np.sin(rad, out=out))
+            put(f"{name}__cos", lambda out, rad=rad: np.cos(rad, out=out))
+        elif name == "current_speed":  # float64: the speed through the water needs it
+            rad = np.radians(columns["current_dir"])
+            speed = columns["current_speed"]
+            put("current__u", lambda out, s=speed, r=rad: np.multiply(s, np.sin(r), out=out))
+            put("current__v", lambda out, s=speed, r=rad: np.multiply(s, np.cos(r), out=out))
         elif name != "current_dir":
-            column[name][...] = values[name]
-    stack = stack.reshape(stack.shape[0], len(layer_names) * per)
-    return stack, layer_names
+            put(name, lambda out, v=columns[name]: np.copyto(out, v))
+    return tables, layout
+
+
+def _is_component(layer: str) -> bool:
+    """A direction unit-vector layer (see _COMPONENT_DTYPE)."""
+    return layer.endswith(("__sin", "__cos"))
 
 
 def _component_names(names: Sequence[str]) -> list[str]:
@@ -1763,9 +1813,12 @@ def _component_names(names: Sequence[str]) -> list[str]:
 
 
 _DERIVED = ("hs", "depth")
-# Interpolation layers stay float64: float32 would halve the gather's memory traffic (~0.1 s per
-# million points) but moves a value that sits exactly on a limit (0.6 m becomes 0.60000002 m).
-_LAYER_DTYPE = np.float64
+#: Precision of the direction unit-vector layers (sin, cos of dir_sea, dir_swell, wind_dir):
+#: they only rebuild a direction (atan2), so float32 costs ~1e-5° while cutting the gather's
+#: memory traffic. Every other layer (Hs, Tp, wind speed, water level, current u/v) stays
+#: float64: a value on a node must come back exactly (0.6 m, not 0.60000002 m), and the speed
+#: through the water is the speed over ground minus the current to ~1e-15.
+_COMPONENT_DTYPE = np.float32
 
 
 def sample(metocean: xr.Dataset, points_time, points_lon=None, points_lat=None, *,
@@ -1866,11 +1919,27 @@ class Sampler:
                 i, _ = _axis_weights(coord, np.array([x.min(), x.max()]))
                 sel[dim] = slice(int(i[0]), min(int(i[1]) + 2, coord.size))
         self.coords = [(dim, coord[sel.get(dim, slice(None))]) for dim, coord in coords]
+        self.axes = [grids.Axis(coord) for _, coord in self.coords]
         self.shape = [c.size for _, c in self.coords]
         slab = metocean[needed].isel(sel).compute()
-        self.stack, self.layer_names = _stack_layers(slab, needed, [d for d, _ in self.coords],
-                                                     dtype=_LAYER_DTYPE)  # fmt: skip
-        self.stencil_bad = grids.stencil_has_nan(self.stack, self.shape)
+        # tables of fast gather rows per precision; a layer's rows (one per member) are found
+        # through self._layout
+        self.tables, self._layout = _stack_layers(slab, needed, [d for d, _ in self.coords])
+        self.stencil_bad = grids.stencil_has_nan(self.tables, self.shape)
+        self._depth = None
+        if bathymetry is not None:
+            if window is not None and window[0].size:
+                self._depth = _DepthGrid(bathymetry, window[1], window[2])
+            elif bathymetry["elevation"].size <= _WHOLE_BATHYMETRY:
+                self._depth = _DepthGrid(bathymetry)
+
+    def _layer(self, values: list, layer: str) -> np.ndarray:
+        """(n_member or 1, n_points) rows of one layer in the output of grids.multilinear."""
+        where = self._layout[layer]
+        t, r = where[0]
+        if all(w == (t, r + k) for k, w in enumerate(where)):
+            return values[t][r : r + len(where)]
+        return np.stack([values[t][r] for t, r in where])
 
     def _check(self, times, lon, lat):
         if self.gridded and (lon is None or lat is None):
@@ -1892,32 +1961,67 @@ class Sampler:
             shape = (0,) if member is None else (member, 0)
             return {name: np.empty(shape) for name in names}
         index, weight = [], []
-        for (_, coord), x in zip(self.coords, (times, lat, lon), strict=False):
-            i, w = _axis_weights(coord, x)
+        for axis, x in zip(self.axes, (times, lat, lon), strict=False):
+            i, w = axis.weights(x)
             index.append(i)
             weight.append(w)
-        values = grids.multilinear(self.stack, self.shape, index, weight,
-                              stencil_bad=self.stencil_bad)  # fmt: skip
-        per = 1 if member is None else member
-        layers = {name: values[k * per : (k + 1) * per]
-                  for k, name in enumerate(self.layer_names)}  # fmt: skip
+        values = grids.multilinear(self.tables, self.shape, index, weight,
+                                   stencil_bad=self.stencil_bad)  # fmt: skip
+        layers = {layer: self._layer(values, layer) for layer in self._layout}
         out = {}
         for var in self.needed:
             if var in _DIRECTIONS:
-                out[var] = _bearing(layers[f"{var}__sin"], layers[f"{var}__cos"])
+                out[var] = _bearing32(layers[f"{var}__sin"], layers[f"{var}__cos"])
             elif var == "current_speed":
-                out[var] = np.hypot(layers["current__u"], layers["current__v"])
-            elif var == "current_dir":
-                out[var] = _going_to(layers["current__u"], layers["current__v"])
-            else:
+                u, v = layers["current__u"], layers["current__v"]
+                out["current_dir"] = _going_to(u, v)
+                out[var] = np.sqrt(u * u + v * v)
+            elif var != "current_dir":
                 out[var] = layers[var]
         if "hs" in names:
             out["hs"] = np.hypot(out["hs_sea"], out["hs_swell"])
         if self.bathymetry is not None:
-            out["depth"] = still_water_depth(self.bathymetry, lon, lat) + out["water_level"]
-        # the layers are contiguous rows of the (layers × points) buffer: no copy
+            still = (self._depth(lon, lat) if self._depth is not None
+                     else still_water_depth(self.bathymetry, lon, lat))  # fmt: skip
+            out["depth"] = still + out["water_level"]
+        # the layers are contiguous rows of the (layers × points) buffers: no copy
         return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
                 for name in names}  # fmt: skip
+
+
+#: Largest bathymetry [cells] a Sampler without a window keeps in memory (else: per call).
+_WHOLE_BATHYMETRY = 1 << 24
+
+
+class _DepthGrid:
+    """Still-water depth (−elevation) on a bathymetry slab, bilinear: prepared once, sampled
+    many times (:func:`still_water_depth`)."""
+
+    def __init__(self, bathymetry: xr.Dataset, lon=None, lat=None):
+        self.label = _label(bathymetry, "bathymetry")
+        self.coverage = coverage(bathymetry)
+        sel, self.axes = {}, []
+        for dim, x in (("latitude", lat), ("longitude", lon)):
+            coord = bathymetry[dim].values.astype(np.float64)
+            lo, hi = 0, coord.size
+            if x is not None and np.size(x):
+                # the slab's bounds follow from the extreme points alone
+                i, _ = grids.Axis(coord).weights(np.array([np.min(x), np.max(x)], dtype=np.float64))
+                lo, hi = int(i[0]), min(int(i[1]) + 2, coord.size)
+            sel[dim] = slice(lo, hi)
+            self.axes.append(grids.Axis(coord[lo:hi]))
+        grid = -np.asarray(bathymetry["elevation"].isel(sel).transpose(*_SPATIAL).values,
+                           dtype=np.float64)  # fmt: skip
+        self.shape = grid.shape
+        self.grid = grid.reshape(-1, 1)
+        self.stencil_bad = grids.stencil_has_nan(self.grid, self.shape)
+
+    def __call__(self, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+        _check_inside(self.label, self.coverage, lon=lon, lat=lat)
+        index, weight = zip(*(a.weights(x) for a, x in zip(self.axes, (lat, lon), strict=True)),
+                            strict=True)  # fmt: skip
+        return grids.multilinear(self.grid, self.shape, index, weight,
+                                 stencil_bad=self.stencil_bad)[0]  # fmt: skip
 
 
 def _requested(metocean: xr.Dataset, variables, with_depth: bool) -> list[str]:
@@ -1966,18 +2070,7 @@ def still_water_depth(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:
     lon = _float_points(lon, "lon", np.size(lon))
     lat = _float_points(lat, "lat", lon.size)
     _check_inside(_label(bathymetry, "bathymetry"), coverage(bathymetry), lon=lon, lat=lat)
-    index, weight, sel, shape = [], [], {}, []
-    for dim, x in (("latitude", lat), ("longitude", lon)):
-        coord = bathymetry[dim].values.astype(np.float64)
-        i, w = _axis_weights(coord, x)
-        lo, hi = int(i.min()), min(int(i.max()) + 2, coord.size)
-        index.append(i - lo)
-        weight.append(w)
-        sel[dim] = slice(lo, hi)
-        shape.append(hi - lo)
-    grid = -np.asarray(bathymetry["elevation"].isel(sel).transpose(*_SPATIAL).values,
-                       dtype=np.float64)  # fmt: skip
-    return grids.multilinear(grid.reshape(-1, 1), shape, index, weight)[0]
+    return _DepthGrid(bathymetry, lon, lat)(lon, lat)
 
 
 def land_crossings(bathymetry: xr.Dataset, lon, lat) -> np.ndarray:

@@ -201,3 +201,26 @@ def test_cached_agrees_with_direct_on_the_sample_hindcast():
         assert ok.sum() > 10_000
         assert np.percentile(np.abs(b[ok] - a[ok]) / a[ok], 99) < 0.01, v
     np.testing.assert_array_equal(cached["feasible"], direct["feasible"])
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_table_axis_matches_linear_weights(periodic):
+    from owm_panel import vessel
+
+    rng = np.random.default_rng(5)
+    grids_ = ([np.arange(0.0, 360.0, 22.5), np.arange(0.0, 360.0, 2.5)] if periodic else
+              [np.linspace(0.0, 10.8, 8), np.geomspace(5.0, 35.0, 16),
+               np.log(engine.TABLE_TP), np.array([0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 4.5])])
+    for g in grids_:
+        x = rng.uniform(g[0] - 400.0, g[-1] + 400.0, 20000) if periodic else \
+            rng.uniform(g[0] - 1.0, g[-1] + 1.0, 20000)
+        x = np.concatenate([x, g, [np.nan]])
+        i0, w1, clamped = engine._TableAxis(g, periodic=periodic)(x)
+        j0, j1, v1, want_clamped = vessel.linear_weights(g, x, periodic=360.0 if periodic else None)
+        nodes = np.append(g, g[0] + 360.0) if periodic else g
+        ok = ~np.isnan(x)
+        got = nodes[i0[ok]] * (1 - w1[ok]) + nodes[i0[ok] + 1] * w1[ok]
+        want = nodes[j0[ok]] * (1 - v1[ok]) + nodes[j0[ok] + 1 if periodic else j1[ok]] * v1[ok]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(g).max()))
+        np.testing.assert_array_equal(clamped, want_clamped)
+        assert np.isnan(w1[~ok]).all() and (w1[ok] >= 0).all() and (w1[ok] <= 1).all()

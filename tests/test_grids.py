@@ -40,3 +40,55 @@ def test_single_node_axis_and_nan_corners_renormalised():
     # point 1 sits on the NaN corner alone: no valid corner → NaN, never a number
     assert np.isnan(out[1])
     assert grids.stencil_has_nan(grid, shape).tolist() == [True]  # one lower-corner cell
+
+
+@pytest.mark.parametrize("kind", ["uniform", "uneven", "integer", "integer_uneven", "search"])
+def test_axis_brackets_like_searchsorted(kind, monkeypatch):
+    rng = np.random.default_rng(7)
+    if kind == "uniform":
+        coord = np.linspace(55.3, 55.8, 11)
+    elif kind in ("uneven", "search"):
+        coord = 7.0 + np.cumsum(rng.uniform(0.002, 0.05, 60))
+        if kind == "search":  # a look-up table too large: the binary search
+            monkeypatch.setattr(grids.Axis, "MAX_BUCKETS", 4)
+    elif kind == "integer":
+        coord = 1_538_352_000 * 10**9 + 3600 * 10**9 * np.arange(500, dtype=np.int64)
+    else:
+        coord = 1_538_352_000 * 10**9 + 10**9 * np.cumsum(rng.integers(600, 7200, 300))
+    if coord.dtype.kind == "i":
+        x = np.concatenate([rng.integers(coord[0], coord[-1] + 1, 20000), coord])
+    else:
+        x = np.concatenate([rng.uniform(coord[0], coord[-1], 20000), coord,
+                            np.nextafter(coord[1:], -np.inf), np.nextafter(coord[:-1], np.inf)])
+    axis = grids.Axis(coord)
+    assert (axis.lut is not None) == (kind in ("uneven", "integer_uneven"))
+    i, w = axis.weights(x)
+    want = np.clip(np.searchsorted(coord, x, side="right") - 1, 0, coord.size - 2)
+    np.testing.assert_array_equal(i, want)
+    span = (coord[want + 1] - coord[want]).astype(float)
+    np.testing.assert_array_equal(w, (x - coord[want]).astype(float) / span)
+    assert w.min() >= 0 and w.max() <= 1
+
+
+def test_split_tables_of_mixed_precision_give_the_same_values():
+    rng = np.random.default_rng(3)
+    shape = (6, 4, 5)
+    values = rng.normal(size=(int(np.prod(shape)), 7))
+    values[17, 2] = np.nan  # a land cell in one layer: renormalised there only
+    index, weight = [], []
+    for n in shape:
+        i = rng.integers(0, n - 1, 3000)
+        index.append(i)
+        weight.append(rng.uniform(0, 1, 3000))
+    want = grids.multilinear(values, shape, index, weight)
+    tables = grids.split_columns(values[:, :5])  # 40 bytes a row → 32 + 8
+    assert [t.shape[1] for t in tables] == [4, 1]
+    tables.append(values[:, 5:].astype(np.float32))
+    got = grids.multilinear(tables, shape, index, weight, block=1000)
+    np.testing.assert_allclose(np.concatenate(got[:2]), want[:5], rtol=1e-13, equal_nan=True)
+    np.testing.assert_allclose(got[2], want[5:], rtol=2e-6, atol=2e-6)
+    assert got[2].dtype == np.float32
+    assert np.isnan(got[0][2]).sum() == np.isnan(want[2]).sum()
+    assert grids.split_widths(14, 8) == [4, 4, 4, 2]
+    assert grids.split_widths(12, 4) == [8, 4]
+    assert grids.split_widths(3, 8) == [2, 1]

@@ -527,6 +527,51 @@ def test_sample_directions_wrap_and_currents_are_vectors():
     assert out["current_dir"][0] == pytest.approx(45.0)
 
 
+def test_sample_float32_directions_against_scipy_in_float64(rng):
+    """Direction unit vectors are interpolated in float32, every other layer (currents as u/v
+    included) in float64: against scipy's RegularGridInterpolator on float64 layers, the
+    directions agree within 2e-5° divided by the length of the interpolated unit vector (1 at
+    a node, shorter between opposed directions), the rest within 1e-12 relative, and a point on
+    a node returns the float64 layers bit for bit."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    times = pd.date_range("2018-11-18", periods=7, freq="1h")
+    lat = np.array([55.3, 55.32, 55.5, 55.8])
+    lon = np.array([7.4, 7.45, 7.9, 8.3, 8.7])
+    ds = standard_grid(times, lat, lon, rng)
+    n = 5000
+    t = times[0] + pd.to_timedelta(rng.uniform(0, 6 * 3600, n), unit="s")
+    plon, plat = rng.uniform(7.4, 8.7, n), rng.uniform(55.3, 55.8, n)
+    t, plon[0], plat[0] = t.insert(0, times[2])[:n], lon[3], lat[1]  # on a node
+    out = metocean.sample(ds, t, plon, plat)
+    t0 = ds.time.values[0]
+    tt = (ds.time.values - t0) / np.timedelta64(1, "s")  # seconds: exact in float64
+    pts = np.stack([(t.values - t0) / np.timedelta64(1, "s"), plat, plon], axis=1)
+
+    def interp(values):
+        return RegularGridInterpolator((tt, lat, lon), values)(pts)
+
+    for var in ("dir_sea", "dir_swell", "wind_dir"):
+        rad = np.radians(ds[var].values)
+        east, north = interp(np.sin(rad)), interp(np.cos(rad))
+        want = np.degrees(np.arctan2(east, north)) % 360.0
+        diff = np.abs((out[var] - want + 180.0) % 360.0 - 180.0)
+        # the angle of a short mean vector (opposed corners) is ill-conditioned: its error
+        # scales with 1 / length, ~1e-5° at length 1
+        assert (diff * np.hypot(east, north)).max() < 2e-5, var
+        assert out[var].dtype == np.float64 and (out[var] >= 0).all() and (out[var] < 360).all()
+    rad = np.radians(ds.current_dir.values)
+    u, v = interp(ds.current_speed.values * np.sin(rad)), interp(ds.current_speed.values *
+                                                                 np.cos(rad))  # fmt: skip
+    np.testing.assert_allclose(out["current_speed"], np.hypot(u, v), rtol=1e-12)
+    fast = np.hypot(u, v) > 1e-3
+    diff = np.abs((out["current_dir"] - np.degrees(np.arctan2(u, v)) + 180.0) % 360.0 - 180.0)
+    assert diff[fast].max() < 1e-9
+    for var in ("hs_sea", "tp_sea", "hs_swell", "tp_swell", "wind_speed", "water_level"):
+        np.testing.assert_allclose(out[var], interp(ds[var].values), rtol=1e-12, atol=1e-14)
+        assert out[var][0] == ds[var].values[2, 1, 3]  # float64 layers: exact on a node
+
+
 def test_sample_renormalises_over_valid_corners_and_gives_nan_on_land():
     times = pd.date_range("2018-11-18", periods=2, freq="1h")
     hs = np.array([[1.0, 2.0], [3.0, np.nan]])[None]  # the (56 N, 8 E) corner is land
