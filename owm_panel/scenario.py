@@ -322,7 +322,8 @@ class Scenario(param.Parameterized):
         return engine.CachedEngine(tables, progress=progress)
 
     # --- run ------------------------------------------------------------------------------
-    def run(self, *, progress=None, window_grid=True, metocean_override=None) -> Results:
+    def run(self, *, progress=None, window_grid=True, metocean_override=None,
+            memo=None) -> Results:
         """Simulate the plan and return :class:`Results`.
 
         Parameters
@@ -334,6 +335,9 @@ class Scenario(param.Parameterized):
         metocean_override : xarray.Dataset, optional
             Use this standard metocean dataset instead of the scenario's files (sensitivity
             studies, ensembles held in memory).
+        memo : owm_panel.trips.StateMemo, optional
+            States evaluated by earlier runs of the same :meth:`physics_key`: only new states
+            are sampled and evaluated. Not used with ``metocean_override``.
 
         Notes
         -----
@@ -362,10 +366,34 @@ class Scenario(param.Parameterized):
             + np.timedelta64(int(self.max_time_at_sea_hours * 3600), "s"),
         )
         eng = self.make_engine(rao)
-        return self.simulate(met, bathy, eng, progress=progress, window_grid=window_grid)
+        return self.simulate(met, bathy, eng, progress=progress, window_grid=window_grid,
+                             memo=None if metocean_override is not None else memo)
+
+    #: Fields that never change the response of one state (time, position, course, speed):
+    #: the plan around the states. Every other field is part of :meth:`physics_key`.
+    PLAN_FIELDS = ("title", "route_out", "route_back", "route_alternatives", "back_speed_kn",
+                   "landings", "start", "end", "departure_hours", "working_hours",
+                   "operation_hours", "max_time_at_sea_hours", "time_step_s",
+                   "msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing", "rungs",
+                   "require_sail_in", "adapt_target", "adapt_limit", "adapt_floor_kn",
+                   "adapt_levels", "adapt_phases", "farm_layout", "farm_sites", "farm_speed_kn")
+
+    def physics_key(self) -> tuple:
+        """What decides the response of a single state: every field but :attr:`PLAN_FIELDS`
+        and the identity (path, size, modification time) of every file read. Runs with equal
+        keys may share a :class:`~owm_panel.trips.StateMemo`; a field added later is in the
+        key unless listed in :attr:`PLAN_FIELDS` (a memo missed, never a wrong state)."""
+        kept = tuple((key, repr(getattr(self, name))) for key, (name, _) in FIELDS.items()
+                     if name not in self.PLAN_FIELDS)
+        files = []
+        for p in [*self.metocean, self.bathymetry, self.vessel, *(self.vessels or [])]:
+            path = self.path(p)
+            st = path.stat()
+            files.append((str(path), st.st_size, st.st_mtime_ns))
+        return kept, tuple(files)
 
     def simulate(self, met, bathy, eng, *, departures=None, scenario_text=None, progress=None,
-                 window_grid=True) -> Results:
+                 window_grid=True, memo=None) -> Results:
         """Simulate and judge the plan on given inputs (what :meth:`run` does after loading and
         checking them; the chunked runner calls it per chunk).
 
@@ -379,6 +407,8 @@ class Scenario(param.Parameterized):
             Default :meth:`departures`.
         scenario_text : str, optional
             Stored in the results; default the scenario's own TOML.
+        memo : owm_panel.trips.StateMemo, optional
+            See :meth:`run`; it must belong to the physics of ``met``, ``bathy`` and ``eng``.
         """
         out, back = self.routes()
         common = dict(
@@ -391,15 +421,15 @@ class Scenario(param.Parameterized):
         )
         rule = self.speed_rule()
         if rule is None:
-            trips = simulate_trips(met, bathy, eng, **common)
+            trips = simulate_trips(met, bathy, eng, memo=memo, **common)
         else:
             trips = simulate_adaptive(met, bathy, eng, rule=rule, **common)
         evaluated = _per_member(trips, self._judge)
-        comps = self.components(met, bathy, eng) if window_grid else None
+        comps = self.components(met, bathy, eng, memo=memo) if window_grid else None
         grid = comps.grid(self.criteria()) if comps is not None else None
         return Results(scenario=self, trips=evaluated, grid=grid, components=comps)
 
-    def components(self, met, bathy, eng) -> PlanComponents:
+    def components(self, met, bathy, eng, *, memo=None) -> PlanComponents:
         """The physics of every plan of this scenario, computed once (the issue's design hint).
 
         Port→Site and Site→Port transits departing at every working hour of every day, and the
@@ -412,7 +442,7 @@ class Scenario(param.Parameterized):
         hours = self.window_hours()
         times = (days.values[:, None] + (hours * 3600e9).astype("timedelta64[ns]")).ravel()
         times = times.astype("datetime64[ns]")
-        kw = dict(measure=self.msi_measure, msi_channel=self.msi_point)
+        kw = dict(measure=self.msi_measure, msi_channel=self.msi_point, memo=memo)
         step = self.time_step_s
 
         def transit(route):

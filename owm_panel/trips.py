@@ -20,6 +20,7 @@ Relative quantities per step (physics reference §1, §3):
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,7 @@ from .route import Route
 __all__ = [
     "PHASES",
     "SpeedRule",
+    "StateMemo",
     "Timeline",
     "evaluate_agents",
     "simulate_adaptive",
@@ -74,6 +76,116 @@ class Timeline:
     @property
     def n_step(self):
         return self.tau.shape[1]
+
+
+class StateMemo:
+    """Responses of the states already evaluated, looked up by the state itself.
+
+    A state is (time, longitude, latitude, course, speed over ground), compared bit for bit;
+    its response — the sampled metocean, the depth, the sea state relative to the vessel and
+    the motions — depends on nothing else once the metocean, bathymetry, vessel and engine
+    settings are fixed. A memo belongs to one such *physics context*; the caller keys memos on
+    it (the app: the input files' identities and the engine settings, see
+    ``owm_panel.app.state``). Re-running a plan whose route, speeds or work duration changed
+    then samples and evaluates only the states that changed: an edit of the last leg leaves
+    every earlier state, the work at the site and the grid's transits as they were.
+
+    Exact, not an approximation: a state found returns the values computed for the same bits.
+    Thread-safe; bounded (``max_states``: a memo over the limit starts afresh).
+
+    Parameters
+    ----------
+    max_states : int
+        Largest number of states held (≈ 200 B each for a deterministic run).
+    """
+
+    def __init__(self, *, max_states: int = 400_000):
+        self.max_states = int(max_states)
+        self._lock = threading.Lock()
+        self._clear()
+
+    def _clear(self):
+        self._hash = np.empty(0, np.uint64)  # sorted
+        self._keys = np.empty((5, 0), np.int64)  # in the order of _hash
+        self._values: dict[str, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return int(self._hash.size)
+
+    @staticmethod
+    def _state_keys(times, lon, lat, course, sog) -> np.ndarray:
+        cols = [np.asarray(times, "datetime64[ns]").astype(np.int64)]
+        # + 0.0 turns −0.0 into 0.0: the same state must have the same bits
+        cols += [(np.asarray(v, np.float64) + 0.0).view(np.int64) for v in (lon, lat, course, sog)]
+        return np.stack(cols)
+
+    @staticmethod
+    def _hash_keys(keys) -> np.ndarray:
+        h = np.full(keys.shape[1], 0x9E3779B97F4A7C15, np.uint64)
+        for col in keys.view(np.uint64):
+            h ^= col
+            h *= np.uint64(0xBF58476D1CE4E5B9)  # wraps modulo 2**64, as a hash mix should
+            h ^= h >> np.uint64(31)
+        return h
+
+    def evaluate(self, points, compute):
+        """``compute(*points)`` for the states not held yet, stored; the held ones copied.
+
+        Parameters
+        ----------
+        points : tuple of (n,) arrays
+            Distinct states: times [datetime64], lon [°E], lat [°N], course [°], SOG [m s⁻¹].
+        compute : callable
+            ``compute(times, lon, lat, course, sog)`` → dict of arrays (…, m) for m states.
+
+        Returns
+        -------
+        dict of numpy.ndarray, each (…, n)
+        """
+        keys = self._state_keys(*points)
+        h = self._hash_keys(keys)
+        with self._lock:  # a consistent snapshot; the computation runs unlocked
+            stored_hash, stored_keys, stored = self._hash, self._keys, self._values
+        at = np.minimum(np.searchsorted(stored_hash, h), max(stored_hash.size - 1, 0))
+        found = np.zeros(h.size, bool)
+        if stored_hash.size:
+            found = (stored_hash[at] == h) & (stored_keys[:, at] == keys).all(axis=0)
+        miss = np.nonzero(~found)[0]
+        new = compute(*(np.asarray(p)[miss] for p in points)) if miss.size else None
+        out = {}
+        names = new.keys() if new is not None else stored.keys()
+        for k in names:
+            like = new[k] if new is not None else stored[k]
+            arr = np.empty((*like.shape[:-1], h.size), like.dtype)
+            if found.any():
+                arr[..., found] = stored[k][..., at[found]]
+            if miss.size:
+                arr[..., miss] = new[k]
+            out[k] = arr
+        if miss.size:
+            self._add(keys[:, miss], h[miss], new)
+        return out
+
+    def _add(self, keys, h, values):
+        with self._lock:
+            if self._values and (set(self._values) != set(values) or any(
+                    self._values[k].shape[:-1] != v.shape[:-1] for k, v in values.items())):
+                self._clear()  # other quantities or ensemble size: not the same context
+            if self._hash.size + h.size > self.max_states:
+                self._clear()
+                if h.size > self.max_states:
+                    return  # a run larger than the memo (a long hindcast): not held
+            if not self._values:
+                order = np.argsort(h, kind="stable")
+                self._hash, self._keys = h[order], keys[:, order]
+                self._values = {k: np.ascontiguousarray(v[..., order]) for k, v in values.items()}
+                return
+            allh = np.concatenate([self._hash, h])
+            order = np.argsort(allh, kind="stable")
+            self._hash = allh[order]
+            self._keys = np.concatenate([self._keys, keys], axis=1)[:, order]
+            self._values = {k: np.concatenate([self._values[k], v], axis=-1)[..., order]
+                            for k, v in values.items()}
 
 
 def trip_timeline(route_out: Route, route_in: Route, *, operation_s, time_step_s,
@@ -126,7 +238,8 @@ def trip_timeline(route_out: Route, route_in: Route, *, operation_s, time_step_s
 
 
 def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
-                    measure="mean_abs", msi_channel="heave", spreading=None, progress=None):
+                    measure="mean_abs", msi_channel="heave", spreading=None, progress=None,
+                    memo: StateMemo | None = None):
     """Metocean, sea states and responses of every agent at every step.
 
     Parameters
@@ -145,6 +258,10 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
         MSI acceleration measure and channel (:func:`owm_panel.engine.motion_summary`).
     spreading : tuple (s, n_directions), optional
         cos-2s directional spreading of both partitions; ``None`` is long-crested (the seed).
+    memo : StateMemo, optional
+        States evaluated before in the same physics context (same metocean, bathymetry,
+        engine, ``measure``, ``msi_channel`` and ``spreading``): only the others are sampled
+        and evaluated.
 
     Returns
     -------
@@ -165,9 +282,12 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
     place = np.broadcast_to(place.reshape(timeline.tau.shape), (n_trip, n_step)).ravel()
     key = times.astype(np.int64) * (int(place.max()) + 1) + place
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    res = _evaluate_points(met, bathymetry, eng, times[first], *(k[first] for k in kin),
-                           measure=measure, msi_channel=msi_channel, spreading=spreading,
-                           progress=progress)  # fmt: skip
+    def compute(*points):
+        return _evaluate_points(met, bathymetry, eng, *points, measure=measure,
+                                msi_channel=msi_channel, spreading=spreading, progress=progress)
+
+    points = (times[first], *(k[first] for k in kin))
+    res = compute(*points) if memo is None else memo.evaluate(points, compute)
     inverse = inverse.ravel()
     return {k: np.take(v, inverse, axis=-1).reshape(*v.shape[:-1], n_trip, n_step)
             for k, v in res.items()}
@@ -252,7 +372,8 @@ def _dose(weighted_rms, phase, tau):
 
 def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, departures,
                    operation_s, time_step_s=60.0, landings=(180.0,), measure="mean_abs",
-                   msi_channel="heave", spreading=None, scenario_text="", progress=None):
+                   msi_channel="heave", spreading=None, scenario_text="", progress=None,
+                   memo: StateMemo | None = None):
     """Simulate every departure of a plan and return the trips dataset (dims trip × step).
 
     Parameters
@@ -274,7 +395,7 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
         clockwise from North). The vessel pushes its bow against the ladder, so its heading is
         the orientation + 180°. Each trip uses the landing with the lowest maximum bow heave
         during its operation (beyond the seed, which has one landing facing 180°). [°]
-    measure, msi_channel, spreading :
+    measure, msi_channel, spreading, memo :
         See :func:`evaluate_agents`.
     scenario_text : str
         The scenario file that produced the run, stored in the result's attributes.
@@ -294,7 +415,8 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
     tl = trip_timeline(route_out, route_in, operation_s=operation_s, time_step_s=time_step_s,
                        site_heading=headings[0])  # fmt: skip
     res = evaluate_agents(met, bathymetry, eng, dep, tl, measure=measure,
-                          msi_channel=msi_channel, spreading=spreading, progress=progress)
+                          msi_channel=msi_channel, spreading=spreading, progress=progress,
+                          memo=memo)
     chosen = np.zeros(res["bow"].shape[:-1], dtype=np.int16)
     site = tl.phase[0] == 1
     if len(headings) > 1 and site.any():
@@ -308,7 +430,7 @@ def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, d
             s2 = Timeline(sub.tau, sub.lon, sub.lat, np.full_like(sub.course, h), sub.speed,
                           sub.phase)
             alt[j] = evaluate_agents(met, bathymetry, eng, dep, s2, measure=measure,
-                                     msi_channel=msi_channel, spreading=spreading)
+                                     msi_channel=msi_channel, spreading=spreading, memo=memo)
             m = np.nanmax(np.where(alt[j]["state_unknown"], np.inf, alt[j]["bow"]), axis=-1)
             better = m < best
             chosen = np.where(better, j, chosen)

@@ -25,6 +25,7 @@ from app_fixtures import (  # noqa: F401  (fixtures)
     start_server,
     watch_offline,
 )
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from owm_panel import windows
 from owm_panel.app.state import DEFAULT_SCENARIO
@@ -215,12 +216,21 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
     page.locator(".owm-map").scroll_into_view_if_needed()
     x0, y0 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4]}, {lat[4]})")
     x1, y1 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4] - 0.04}, {lat[4] - 0.015})")
-    page.mouse.move(x0, y0)
-    page.mouse.down()
-    for k in range(1, 11):
-        page.mouse.move(x0 + (x1 - x0) * k / 10, y0 + (y1 - y0) * k / 10)
-    start = time.perf_counter()
-    page.mouse.up()
+    points = column(page, "waypoints", "lon")
+    for attempt in range(2):
+        page.mouse.move(x0, y0)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(x0 + (x1 - x0) * k / 10, y0 + (y1 - y0) * k / 10)
+        start = time.perf_counter()
+        page.mouse.up()
+        # Headless Chromium sometimes loses the first gesture on the map (the waypoints do not
+        # move at all, in the page as drawn before this change too): drag once more then.
+        try:
+            wait_change(page, "owm.column(owm.waypoints(), 'lon')", points, timeout=5_000)
+            break
+        except PlaywrightTimeout:
+            assert attempt == 0, "two drags of the waypoint did not move it"
     wait_change(page, "owm.column(owm.legs(), 'lon1')", legs)  # the route is redrawn
     # the re-run's results reach the page: the selected trip's "why" changes
     wait_change(page, "owm.text('.owm-why')", why)
@@ -233,6 +243,44 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
     assert float(cells.nth(4).inner_text()) == pytest.approx(moved[4], abs=1e-3)
     app["timings"]["route"] = latency
     shot(page, ".owm-map", "map_after_drag")
+
+
+#: Arms a timer in the page: the next Enter key event and the trip plot's next phase spans.
+WORK_TIMER = """() => {
+  const timer = window.owmWork = {enter: NaN, data: NaN};
+  document.addEventListener('keydown', e => { if (e.key === 'Enter') timer.enter =
+      performance.now(); }, {capture: true, once: true});
+  const src = owm.source(d => 'time_end' in d);
+  src.properties.data.change.connect(() => { if (isNaN(window.owmWork.data))
+      window.owmWork.data = performance.now(); });
+}"""
+SPANS = "owm.source(d => 'time_end' in d)"
+
+
+def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page, app):
+    """The trip plot follows a work-duration change (its states come from the memo and the
+    look-ahead of the last run: tests/test_app_state.py); timed inside the page."""
+    page = offline_page
+    box = page.locator(".owm-operation-hours input")
+    hours = float(box.input_value())
+    in_page = []
+    for value in (hours - 0.5, hours, hours - 0.5, hours):
+        page.wait_for_function("() => (owm.text('.owm-status') || '').includes('simulated')",
+                               timeout=TIMEOUT)
+        before = page.evaluate(f"() => Array.from({SPANS}.data.time_end)")
+        box.fill(f"{value:g}")
+        page.evaluate(WORK_TIMER)
+        box.press("Enter")
+        page.wait_for_function(f"old => Array.from({SPANS}.data.time_end).join() !== old.join()",
+                               arg=before, timeout=TIMEOUT, polling="raf")
+        starts = page.evaluate(f"() => Array.from({SPANS}.data.time)")
+        ends = page.evaluate(f"() => Array.from({SPANS}.data.time_end)")
+        # the operation span lasts the work duration (to a step), the sail-in starts after it
+        assert (ends[1] - starts[1]) / 3.6e6 == pytest.approx(value, abs=1.5 / 60)
+        assert starts[2] > ends[1]
+        in_page.append(page.evaluate("() => window.owmWork.data - window.owmWork.enter") / 1e3)
+    page.locator(".owm-status p", has_text="states new").wait_for()
+    app["timings"]["work"] = (float(np.median(in_page)), max(in_page))
 
 
 def test_download_the_windows_csv(offline_page):
@@ -296,6 +344,9 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"included) {1000 * median:.0f} ms median (max {1000 * worst:.0f} ms; first change "
             f"of the session {1000 * first:.0f} ms); "
             f"route change (drag, re-run, redraw) {1000 * app['timings']['route']:.0f} ms; "
+            f"work-duration change, in the page from the Enter key to the trip plot's new data "
+            f"{1000 * app['timings']['work'][0]:.0f} ms median of 4 (max "
+            f"{1000 * app['timings']['work'][1]:.0f} ms); "
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
     print(line)

@@ -18,19 +18,28 @@ Memory (server RSS, ``/proc/PID/status``): *before* is measured after one warm-u
 session has opened, worked and been discarded (imports, engine tables and the shared caches
 are then in place); *peak* is the highest sample while the sessions are open; *after* once all
 sessions are closed and the server has discarded them (``--check-unused-sessions`` and
-``--unused-session-lifetime`` are shortened for the test). Then a second wave of
-``N_SECOND_WAVE`` sessions opens, works and closes: *after the second wave* must stay within
-``WAVE_GROWTH_MB`` of *after* — a session that is never freed (~16 MB each, measured before the
-views' plot hooks held their view weakly) makes the server grow wave after wave, and that
-fails here. Measured here (2 loaded cores): before 289 MB, peak 722 MB, after 460 MB (619 MB
-with the leak): what stays above *before* after the first wave is not given back (the
-allocator's arenas and the interpreter's small-object pools keep it; reusing it, the second
-wave does not grow the server). The figures go to ``test-artifacts/app_load.txt`` and stdout.
-Wall time: about 7 min on this machine, dominated by building 21 pages (~4.5 s of server CPU
-each, HoloViews rendering) and rendering them in one Chromium.
+``--unused-session-lifetime`` are shortened for the test). The server runs with
+``OWM_PANEL_MEMORY_REPORT=1`` and prints, after each discarded session, its live sessions and
+the size of the run cache it shares between sessions (up to 4 runs, kept by design). "Memory
+returns near its starting level" means: no session is left alive, and *after* ≤ *before* + the
+growth of the run cache + ``RETAINED_MARGIN_MB`` (the allocator's page-level fragmentation and
+caches libraries fill once). Then a second wave of ``N_SECOND_WAVE`` sessions opens, works and
+closes: *after the second wave* must stay within ``WAVE_GROWTH_MB`` of *after* — a session that
+is never freed (~16 MB each, measured before the views' plot hooks held their view weakly)
+makes the server grow wave after wave, and that fails here. Measured here (2 loaded cores,
+load 5.5): before 389 MB, peak 730 MB, after 406 MB, after the second wave 405 MB; the run
+cache went from 2 runs (7.2 MB) to 4 (14.3 MB), so 10 MB of *after* is retention beyond it
+(margin 30 MB). Measured before the server used
+the C allocator (``PYTHONMALLOC=malloc``, see ``owm_panel.app.main.serve``): before 290 MB,
+peak 723 MB, after 471 MB — Python's own allocator kept the sessions' emptied 1 MiB arenas
+(with 8 sessions: 72 MB of empty pools for 0.1 MB more live objects). The figures go to
+``test-artifacts/app_load.txt`` and stdout.
+Wall time: about 7 min on this machine (12 min under load), dominated by building 26 pages
+(~4.5 s of server CPU each, HoloViews rendering) and rendering them in one Chromium.
 """
 
 import os
+import re
 import time
 import urllib.request
 
@@ -46,6 +55,7 @@ from app_fixtures import (  # noqa: F401  (fixtures)
     watch_offline,
 )
 
+from owm_panel.app.main import ENV_MEMORY_REPORT
 from owm_panel.app.state import DEFAULT_SCENARIO, MAX_UPLOAD_BYTES
 from owm_panel.scenario import Scenario
 
@@ -72,6 +82,14 @@ SETTLE_MIN_S, SETTLE_MAX_S = 12, 45
 #: Second wave of sessions after the first has closed, and how much it may grow the server
 #: (see the module docstring) [MB].
 N_SECOND_WAVE, WAVE_GROWTH_MB = 5, 30.0
+#: What *after* may exceed *before* by, beyond the growth of the shared run cache (see the
+#: module docstring) [MB].
+RETAINED_MARGIN_MB = 30.0
+#: The server's memory line (``owm_panel.app.main.memory_report``).
+MEMORY_LINE = re.compile(r"owm_panel memory: RSS (?P<rss>[\d.]+) MB; "
+                         r"live sessions (?P<live>\d+); "
+                         r"run cache (?P<runs>\d+) runs (?P<cache>[\d.]+) MB; "
+                         r"allocator (?P<allocator>\S+)")
 
 
 #: The error pane's text, line breaks kept (its content sits in a shadow root).
@@ -179,6 +197,23 @@ def fault(session: Session, tmp_path):
     return "crosses land"
 
 
+def memory_reports(server) -> list:
+    """The server's memory lines so far, as dicts (``rss``, ``live``, ``runs``, ``cache`` [MB],
+    ``allocator``)."""
+    text = server.log.read_text(encoding="utf-8")
+    return [{k: (v if k == "allocator" else float(v)) for k, v in m.groupdict().items()}
+            for m in MEMORY_LINE.finditer(text)]
+
+
+def report_after(server, count, timeout=30.0) -> dict:
+    """The server's last memory line, once it has printed more than ``count``."""
+    deadline = time.monotonic() + timeout
+    while len(reports := memory_reports(server)) <= count:
+        assert time.monotonic() < deadline, "the server printed no memory line"
+        time.sleep(0.5)
+    return reports[-1]
+
+
 def settle(server) -> list:
     """RSS samples [MB] once a second until the server has discarded the closed sessions and
     its memory is stable (within 2 MB over 5 s)."""
@@ -191,8 +226,9 @@ def settle(server) -> list:
     return after
 
 
-def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references):
+def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references, monkeypatch):
     t_start = time.monotonic()
+    monkeypatch.setenv(ENV_MEMORY_REPORT, "1")
     server = start_server(tmp_path, args=SERVE_ARGS)
     sessions, samples = [], []
     report = {}
@@ -208,6 +244,7 @@ def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references):
         time.sleep(6.0)  # > check interval + lifetime + 1 s: the session is discarded
         rss_before = server.rss_mb()
         samples.append(rss_before)
+        mem_before = report_after(server, 0)
 
         t_open = time.monotonic()
         sessions = [Session(browser, server.url, i) for i in range(N_SESSIONS)]
@@ -260,11 +297,13 @@ def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references):
         checked = sum(s.checked for s in sessions)
         page_errors = [(s.index, e) for s in sessions for e in s.errors]
         blocked = [u for s in sessions for u in s.blocked] + warm.blocked
+        n_reports = len(memory_reports(server))
         for s in sessions:
             s.close()
         sessions = []
         after = settle(server)
         rss_after = after[-1]
+        mem_after = report_after(server, n_reports)
         # a second wave: every session is freed, so the server does not grow again
         wave = [Session(browser, server.url, 100 + i) for i in range(N_SECOND_WAVE)]
         for s in wave:
@@ -298,7 +337,10 @@ def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references):
             f"{log.count('Traceback') + log.count('ERROR')}; server RSS before "
             f"{rss_before:.0f} MB, peak {rss_peak:.0f} MB, after {rss_after:.0f} MB "
             f"(settled {len(after)} s after closing), after a second wave of {N_SECOND_WAVE} "
-            f"sessions {rss_second:.0f} MB; wall time {wall:.0f} s; load average "
+            f"sessions {rss_second:.0f} MB; shared run cache {mem_before['runs']:.0f} runs "
+            f"{mem_before['cache']:.1f} MB before, {mem_after['runs']:.0f} runs "
+            f"{mem_after['cache']:.1f} MB after (live sessions {mem_after['live']:.0f}, "
+            f"allocator {mem_after['allocator']}); wall time {wall:.0f} s; load average "
             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     ARTIFACTS.mkdir(exist_ok=True)
     (ARTIFACTS / "app_load.txt").write_text(
@@ -308,4 +350,8 @@ def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references):
     assert blocked == [], blocked
     assert "Traceback" not in log and "ERROR" not in log, log[-3000:]
     assert rss_peak > rss_before  # the sessions were really held
+    assert mem_after["live"] == 0, f"sessions are not freed: {line}"
+    # near the starting level: what the shared run cache gained, and a margin
+    allowed = rss_before + (mem_after["cache"] - mem_before["cache"]) + RETAINED_MARGIN_MB
+    assert rss_after <= allowed, f"memory not given back (allowed {allowed:.0f} MB): {line}"
     assert rss_second <= rss_after + WAVE_GROWTH_MB, f"sessions are not freed: {line}"

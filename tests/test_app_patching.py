@@ -141,3 +141,70 @@ def test_the_grid_drawn_before_the_first_results_follows_later_limit_changes():
     after = drawn_colours()
     want = plots.window_cell_frame(plan.grid, selected=view._selected())["colour"].tolist()
     assert after == want and after != before
+
+
+def _layer_sources(trip):
+    """Fresh drawings of every layer of the trip plot's five panels: their data sources."""
+    caught = [[[] for _ in panel] for panel in plots.trip_body_columns(None)]
+    hooks = [[[lambda plot, el, got=got: got.append(plot.handles["source"])] for got in panel]
+             for panel in caught]
+    for body in plots.trip_bodies(trip, hooks=hooks):
+        Document().add_root(hv.renderer("bokeh").get_plot(body).state)
+    return [[got[-1] for got in panel] for panel in caught]
+
+
+def test_a_new_trip_is_sent_to_the_drawn_trip_plot_and_map(monkeypatch):
+    """Selecting another trip (or a re-run) sends the new trip's columns to the sources drawn
+    already, without a HoloViews redraw (~1 s on the server), and the axes fit in the browser.
+    """
+    import gc
+
+    from owm_panel.app import main
+
+    doc = Document()
+    page = main.create_app()
+    page.server_doc(doc)
+    plan = page.app_state
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, plan.run()).result()
+    trip_view = next(o for o in gc.get_objects()
+                     if isinstance(o, views.TripView) and o.state is plan)
+    map_view = next(o for o in gc.get_objects()
+                    if isinstance(o, views.MapView) and o.state is plan)
+    calls = []
+    for name in ("trip_bodies", "phase_spans", "trip_track", "trip_marks"):
+        real = getattr(plots, name)
+        monkeypatch.setattr(plots, name, lambda *a, _real=real, _n=name, **k: (
+            calls.append(_n), _real(*a, **k))[1])
+    first = plan.trip
+    plan.selected_trip = 20
+    trip = plan.trip
+    assert trip is not first and trip["departure"].values != first["departure"].values
+    assert calls == []  # nothing redrawn through HoloViews
+    fresh = _layer_sources(trip)
+    for i, panel in enumerate(trip_view._body_sources):
+        for j, live in enumerate(panel):
+            assert len(live.sources) == 1
+            _assert_same_source(live.sources[0][0], fresh[i][j])
+    spans = trip_view._span_sources[0].sources[0][0]
+    _assert_same_source(spans, _draw(plots.phase_spans(trip)))
+    assert list(spans.data["time"]) == [trip["time"].values[0],
+                                        *trip["time"].values[trip["phase"].values == 1][:1],
+                                        *trip["time"].values[trip["phase"].values == 2][:1]]
+    _assert_same_source(map_view._track.sources[0][0], _draw(plots.trip_track(trip)))
+    # every panel's axes are those of a fresh drawing of the new trip, on the range models
+    # HoloViews draws with (its pointer stream clips the pointer to them)
+    for i, live in enumerate(trip_view._ranges):
+        element = plots.phase_spans(trip) * plots.trip_bodies(trip)[i]
+        if i < 2:
+            element = element * plots.trip_marks(trip, plan.verdict)[i]
+        fresh = hv.renderer("bokeh").get_plot(element.opts(**plots.trip_panel_options(i)))
+        (x_range, y_range), = live.ranges
+        assert np.datetime64(x_range.start) == trip["time"].values[0]
+        assert np.datetime64(x_range.end) == trip["time"].values[trip["phase"].values >= 0][-1]
+        assert (y_range.start, y_range.end) == pytest.approx(
+            (fresh.handles["y_range"].start, fresh.handles["y_range"].end), rel=1e-12)
+    # a stricter limit below the data keeps the axis; a laxer one above it widens the axis
+    plan.scenario.msi_sail_out_limit = 80.0
+    (_, msi_range), = trip_view._ranges[1].ranges
+    assert msi_range.end == pytest.approx(80.0 + 0.1 * (80.0 - msi_range.start) / 1.1, rel=1e-6)

@@ -447,3 +447,40 @@ def test_validation_of_a_synthetic_log_matches_compare_windows(state, data_dir, 
         assert match in va.error and "\n" not in va.error
         assert va.result is before  # the previous comparison stays
     assert not state.running and state.error == ""
+
+
+def test_a_route_or_work_change_evaluates_only_the_states_it_changes(state):
+    """Issue 6: a speed change of the last leg evaluates only the states from that leg on; after
+    the look-ahead, a step of the work-duration box evaluates no state; the results are those
+    of a run without memo."""
+    from owm_panel.app.state import _RUNS, WORK_STEP_H, compute
+
+    _RUNS.clear()  # simulated here, not taken from another test's identical run
+    assert run(state), state.error
+    assert state.prefetch is not None
+    state.prefetch.result(timeout=120)
+    state.scenario.operation_hours = state.scenario.operation_hours - WORK_STEP_H
+    assert run(state), state.error
+    out = state.last_run
+    assert out.states_evaluated == 0 and out.states_found > 0
+    assert "0 of" in state.status and "states new" in state.status
+    plain = compute(state.snapshot(), grid=out.grid)
+    np.testing.assert_allclose(out.trips["msi"].values, plain.trips["msi"].values, rtol=1e-12,
+                               equal_nan=True)
+    np.testing.assert_array_equal(out.trips["feasible"].values, plain.trips["feasible"].values)
+
+    route = [list(p) for p in state.scenario.route_out]
+    route[-2][2] += 2.0  # the last leg, faster
+    state.scenario.route_out = route
+    assert run(state), state.error
+    out = state.last_run
+    sail_out = out.trips["phase"].values == 0
+    tau = (out.trips["time"] - out.trips["departure"]).values / np.timedelta64(1, "s")
+    first_legs = sail_out & (tau < state.scenario.routes()[0].leg_durations[:-1].sum())
+    assert 0 < out.states_evaluated
+    assert out.states_found >= np.unique(out.trips["time"].values[first_legs]).size
+    plain = compute(state.snapshot())
+    np.testing.assert_allclose(out.trips["bow_heave"].values, plain.trips["bow_heave"].values,
+                               rtol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(out.grid["msi_max_out"].values, plain.grid["msi_max_out"].values,
+                               rtol=1e-12, equal_nan=True)

@@ -183,3 +183,66 @@ def test_cli_compare_writes_the_comparison(folder, capsys):
     cal = xr.load_dataset(out, group="calibration")
     assert cal.sizes == {"msi_limit": 9, "bow_heave_limit": 9}
     assert np.all(np.abs(cal["calibration_miss"].values) <= 1)
+
+
+def _same_trips(a, b):
+    assert set(a.data_vars) == set(b.data_vars)
+    for name in a.data_vars:
+        x, y = a[name].values, b[name].values
+        if x.dtype.kind == "f":
+            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, equal_nan=True,
+                                       err_msg=name)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=name)
+
+
+def test_a_state_memo_evaluates_only_the_states_a_change_makes():
+    """The app's re-runs (issue 6): with a StateMemo, a speed change on the last leg and a
+    work-duration change evaluate only the states they change, and give the results of a
+    run without memo (to rounding)."""
+    from pathlib import Path
+
+    from owm_panel.trips import StateMemo
+
+    sample = Path(__file__).resolve().parents[1] / "sample_data" / "horns_rev3_forecast.toml"
+    sc = Scenario.from_toml(sample)
+    memo = StateMemo()
+    seen = {}
+
+    class Counting:  # what the memo was asked to compute
+        def evaluate(self, points, compute):
+            def counted(*states):
+                seen["new"] = seen.get("new", 0) + states[0].size
+                return compute(*states)
+            seen["all"] = seen.get("all", 0) + points[0].size
+            return memo.evaluate(points, counted)
+
+    first = sc.run(memo=Counting())
+    # the grid's Port → Site transits leaving at a departure hour are the trips' sail-outs
+    # (and its site series their work at the turbine): found, not evaluated again
+    assert seen["all"] - seen["new"] >= first.trips.sizes["trip"] * np.count_nonzero(
+        first.trips["phase"].values[0] == 0)
+    _same_trips(first.trips, sc.run().trips)
+
+    # a faster last leg: the states before it are the same, every later one is new
+    route = [list(p) for p in sc.route_out]
+    route[-2][2] = route[-2][2] + 3.0
+    sc.route_out = route
+    seen.clear()
+    changed = sc.run(memo=Counting())
+    _same_trips(changed.trips, sc.run().trips)
+    legs = sc.routes()[0]
+    tau = (changed.trips["time"] - changed.trips["departure"]).values / np.timedelta64(1, "s")
+    before_last = (changed.trips["phase"].values == 0) & (
+        tau < legs.leg_durations[:-1].sum() - 1e-6)
+    assert before_last.sum() > 0 and 0 < seen["new"] < seen["all"]
+    assert seen["all"] - seen["new"] >= np.unique(
+        changed.trips["time"].values[before_last]).size  # at least those were found
+
+    # an hour less work: each trip's sail-in is the one of the trip an hour earlier
+    sc.operation_hours -= 1.0
+    seen.clear()
+    longer = sc.run(memo=Counting(), window_grid=False)
+    _same_trips(longer.trips, sc.run(window_grid=False).trips)
+    sail_in = longer.trips["phase"].values == 2
+    assert seen["new"] < 0.5 * np.unique(longer.trips["time"].values[sail_in]).size

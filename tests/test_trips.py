@@ -264,3 +264,35 @@ def test_speed_rule_validation():
         SpeedRule(floor_kn=-1)
     with pytest.raises(Exception, match="phases"):
         SpeedRule(phases=("operation",))
+
+
+def test_state_memo_keys_states_by_their_bits_and_stays_bounded():
+    """A StateMemo returns the stored values of states seen before (−0.0 and 0.0 are one
+    state), computes only the others, and never holds more than ``max_states``."""
+    from owm_panel.trips import StateMemo
+
+    t = np.datetime64("2018-11-19T06:00", "ns") + np.arange(6) * np.timedelta64(60, "s")
+    lon, lat = np.linspace(8.0, 8.1, 6), np.full(6, 55.5)
+    course, sog = np.array([0.0, -0.0, 90.0, 90.0, 180.0, 270.0]), np.full(6, 10.0)
+    asked = []
+
+    def compute(times, lo, la, co, so):
+        asked.append(times.size)
+        return {"x": np.vstack([lo + co, la + so])}  # a leading axis, as ensembles have
+
+    memo = StateMemo(max_states=10)
+    first = memo.evaluate((t, lon, lat, course, sog), compute)
+    assert asked == [6] and len(memo) == 6
+    course2 = course.copy()
+    course2[0] = -0.0  # the same state as 0.0
+    lon2 = lon.copy()
+    lon2[3] = np.nextafter(lon[3], 9.0)  # one bit away: another state
+    again = memo.evaluate((t, lon2, lat, course2, sog), compute)
+    assert asked == [6, 1] and len(memo) == 7
+    np.testing.assert_array_equal(again["x"][:, [0, 1, 2, 4, 5]], first["x"][:, [0, 1, 2, 4, 5]])
+    assert again["x"][0, 3] == lon2[3] + course[3]
+    memo.evaluate((t + np.timedelta64(1, "h"), lon, lat, course, sog), compute)
+    assert len(memo) == 6  # 7 + 6 > 10: started afresh with the new states
+    big = np.arange(11) * np.timedelta64(1, "s") + t[0]
+    memo.evaluate((big, np.zeros(11), np.zeros(11), np.zeros(11), np.zeros(11)), compute)
+    assert len(memo) == 0  # larger than the memo: not held

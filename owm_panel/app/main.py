@@ -8,6 +8,15 @@ fonts, and the map is drawn from the shipped bathymetry and coastline (no tiles)
 
 This is the only module that calls ``pn.extension()``; it marks the page ``.servable()`` only
 when Panel serves the file.
+
+Memory: ``owm-panel serve`` runs its server with the C library's allocator
+(``PYTHONMALLOC=malloc``, see :func:`serve`) and gives the memory of discarded sessions back to
+the system (:func:`_release_memory`). With ``OWM_PANEL_MEMORY_REPORT=1`` in its environment the
+server prints one line after each discarded session::
+
+    owm_panel memory: RSS 312.4 MB; live sessions 0; run cache 2 runs 8.3 MB; allocator malloc
+
+(what the load test compares its measurements with).
 """
 
 from __future__ import annotations
@@ -20,10 +29,14 @@ import os
 import socket
 import sys
 import threading
+import weakref
+from pathlib import Path
 
+import numpy as np
 import panel as pn
 
 from owm_panel.app.state import (
+    _RUNS,
     MAX_LOG_BYTES,
     MAX_UPLOAD_BYTES,
     AdaptationState,
@@ -49,6 +62,8 @@ __all__ = ["create_app", "serve"]
 
 #: Environment variables read when the app is started by ``panel serve`` without ``--args``.
 ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
+#: Set (non-empty) in the server's environment: one memory line per discarded session.
+ENV_MEMORY_REPORT = "OWM_PANEL_MEMORY_REPORT"
 #: Largest websocket message the server accepts: a scenario upload with room to spare, or a
 #: motion log (base64 adds a third). [bytes]
 WEBSOCKET_MAX_MESSAGE_BYTES = max(16 * MAX_UPLOAD_BYTES, 2 * MAX_LOG_BYTES)
@@ -91,6 +106,7 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     _local_stylesheets()
     pn.extension("tabulator", notifications=False)
     state = PlanState(data_dir=data_dir, scenario_path=scenario_path)
+    _SESSION_STATES.add(state)
     # One render per change: hold the document's events and model graph during updates.
     state.batch = lambda *, structural=False: pn.io.hold(freeze=structural)
     # A plan another session already ran is drawn with its results from the start.
@@ -147,7 +163,10 @@ _MALLOC_TRIM = _malloc_trim()
 def _release_memory():
     """Give the heap that discarded sessions freed back to the system: glibc keeps freed
     memory in its arenas (the worker threads of runs each have one), so without this the
-    server stays at the size of its busiest moment.
+    server stays at the size of its busiest moment. (Under Python's own small-object
+    allocator the objects of a session sit in 1 MiB arenas that are returned only once
+    entirely empty, which the objects that outlive the session prevent: hence the C
+    allocator for the server, see :func:`serve`.)
 
     HoloViews' options lookup cache (keyed by the id of each custom options tree, never
     pruned) holds every plot's options, hooks included, and the hooks of the views are bound
@@ -160,6 +179,61 @@ def _release_memory():
     gc.collect()
     if _MALLOC_TRIM is not None:
         _MALLOC_TRIM(0)
+    if os.environ.get(ENV_MEMORY_REPORT):
+        print(memory_report(), flush=True)
+
+
+#: The plan state of every session not yet freed (a weak set: it holds none of them).
+_SESSION_STATES = weakref.WeakSet()
+
+
+def _arrays_nbytes(datasets) -> int:
+    """Bytes of the arrays of some xarray datasets, each memory block counted once (views
+    and shared variables are not counted twice)."""
+    seen, total = set(), 0
+    for ds in datasets:
+        for var in ds.variables.values():
+            data = var.data
+            if isinstance(data, np.ndarray):
+                while isinstance(data.base, np.ndarray):
+                    data = data.base
+                if id(data) in seen:
+                    continue
+                seen.add(id(data))
+            total += data.nbytes
+    return total
+
+
+def run_cache_nbytes() -> tuple[int, int]:
+    """``(runs, bytes)``: the runs in the shared run cache (kept for every session, by design)
+    and the bytes of their arrays."""
+    outs = _RUNS.runs()
+    datasets = []
+    for out in outs:
+        datasets += [d for d in (out.trips, out.grid, *out.maxima, out.trip_maxima,
+                                 out.calibration, out.baseline, out.baseline_maxima)
+                     if d is not None]
+    return len(outs), _arrays_nbytes(datasets)
+
+
+def _rss_mb() -> float:
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
+
+
+def memory_report() -> str:
+    """One line on the server's memory (see the module docstring): resident size [MB], the
+    sessions not yet freed, the shared run cache (runs, MB of arrays) and the allocator."""
+    runs, nbytes = run_cache_nbytes()
+    return (f"owm_panel memory: RSS {_rss_mb():.1f} MB; live sessions {len(_SESSION_STATES)}; "
+            f"run cache {runs} runs {nbytes / 2**20:.1f} MB; allocator "
+            f"{os.environ.get('PYTHONMALLOC') or 'pymalloc'}")
 
 
 def _release_memory_later(session_context):
@@ -173,6 +247,30 @@ def _free_port(address: str) -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((address, 0))
         return s.getsockname()[1]
+
+
+def _restart_with_system_malloc():
+    """Run ``owm-panel serve`` again in this process with ``PYTHONMALLOC=malloc``, unless the
+    environment already chooses an allocator, or this is not the command line on glibc Linux.
+
+    Python's small-object allocator returns a 1 MiB arena to the system only when nothing in it
+    is alive; the few objects made while sessions were open that outlive them (the shared run
+    cache, lazily filled library caches) are spread over the arenas and pin them, so what the
+    sessions freed stays resident (measured with 8 sessions: 72 MB of empty pools kept for
+    0.1 MB of live objects). glibc's ``malloc_trim`` gives freed memory back page by page.
+    The allocator is chosen at interpreter start, hence the ``exec`` (same process id).
+    """
+    if (_MALLOC_TRIM is None or not sys.platform.startswith("linux") or not sys.executable
+            or os.environ.get("PYTHONMALLOC")):
+        return
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if not (Path(sys.argv[0]).name == "owm-panel"
+            or (spec is not None and spec.name == "owm_panel.cli")):
+        return  # serve() called from a program of its own: leave that process alone
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]],
+              {**os.environ, "PYTHONMALLOC": "malloc"})
 
 
 def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data_dir=None,
@@ -197,7 +295,15 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
         How often the server looks for sessions whose browser has gone, and how long such a
         session lingers before it is discarded with its plan and results [ms] (Bokeh's
         defaults, 17 s and 15 s, when omitted).
+
+    Notes
+    -----
+    Started as ``owm-panel serve`` on Linux (glibc), the command first re-executes itself with
+    ``PYTHONMALLOC=malloc``, so that the memory of discarded sessions goes back to the system
+    (:func:`_restart_with_system_malloc`); a ``PYTHONMALLOC`` already in the environment (e.g.
+    ``PYTHONMALLOC=pymalloc``) is kept as it is.
     """
+    _restart_with_system_malloc()
     # Fail early, in the terminal, on a scenario or folder that cannot be opened.
     first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     if first.error:

@@ -35,16 +35,20 @@ __all__ = [
     "grid_cell",
     "land",
     "monthly_bars",
+    "phase_span_columns",
     "phase_spans",
     "place_markers",
     "probability_plot",
     "route_legs",
     "trip_bodies",
+    "trip_body_columns",
     "trip_mark_columns",
     "trip_marks",
     "trip_panel_options",
+    "trip_panel_ranges",
     "trip_panels",
     "trip_track",
+    "trip_track_columns",
     "validation_scatter",
     "vessel_marker",
     "vessel_marker_columns",
@@ -156,19 +160,23 @@ def place_markers(points) -> hv.Points:
         **_MAP_OPTS)
 
 
+def trip_track_columns(trip) -> dict:
+    """The columns of :func:`trip_track`: each transit step from (``lon``, ``lat``) to
+    (``lon1``, ``lat1``) with its ``msi`` [%]."""
+    if trip is None:
+        return {c: np.array([], float) for c in ("lon", "lat", "lon1", "lat1", "msi")}
+    keep = trip["phase"].values >= 0
+    lon, lat = trip["lon"].values[keep], trip["lat"].values[keep]
+    msi = trip["msi"].values[keep].astype(float)
+    moving = trip["phase"].values[keep] != 1
+    ok = moving[:-1] & moving[1:]
+    return {"lon": lon[:-1][ok], "lat": lat[:-1][ok], "lon1": lon[1:][ok], "lat1": lat[1:][ok],
+            "msi": msi[:-1][ok]}
+
+
 def trip_track(trip) -> hv.Segments:
     """The selected trip's track, each step coloured by its MSI [%] (transits only)."""
-    if trip is None:
-        frame = pd.DataFrame({c: [] for c in ("lon", "lat", "lon1", "lat1", "msi")})
-    else:
-        keep = trip["phase"].values >= 0
-        lon, lat = trip["lon"].values[keep], trip["lat"].values[keep]
-        msi = trip["msi"].values[keep].astype(float)
-        moving = trip["phase"].values[keep] != 1
-        ok = moving[:-1] & moving[1:]
-        frame = pd.DataFrame({"lon": lon[:-1][ok], "lat": lat[:-1][ok], "lon1": lon[1:][ok],
-                              "lat1": lat[1:][ok], "msi": msi[:-1][ok]})
-    return hv.Segments(frame, kdims=[_LON, _LAT, "lon1", "lat1"],
+    return hv.Segments(pd.DataFrame(trip_track_columns(trip)), kdims=[_LON, _LAT, "lon1", "lat1"],
                        vdims=[hv.Dimension("msi", label=label("msi"))]).opts(
         color="msi", cmap="inferno", clim=(0.0, 50.0), colorbar=True, clabel=label("msi"),
         line_width=2.5, **_MAP_OPTS)
@@ -356,51 +364,98 @@ def _trip_steps(trip):
             {k: trip[k].values[keep].astype(float) for k in names})
 
 
-def _phase_spans(t, phase) -> hv.VSpans:
+def phase_span_columns(trip) -> dict:
+    """The columns of :func:`phase_spans`: per phase present, its first and last step
+    (``time``, ``time_end``), its name and its ``colour``."""
+    t, phase, _ = _trip_steps(trip)
     codes = [c for c in PHASE_COLOURS if (phase == c).any()]
     # Typed columns even when empty: the first layer decides that the axis shows datetimes.
-    frame = pd.DataFrame({
-        "x0": np.array([t[np.nonzero(phase == c)[0][0]] for c in codes], "datetime64[ns]"),
-        "x1": np.array([t[np.nonzero(phase == c)[0][-1]] for c in codes], "datetime64[ns]"),
-        "phase": [_PHASE_NAMES[c] for c in codes]})
-    colours = {_PHASE_NAMES[c]: v for c, v in PHASE_COLOURS.items()}
-    frame = frame.rename(columns={"x0": "time", "x1": "time_end"})
-    # The span's start is the panels' "time" axis, so that every layer shares one range.
-    return hv.VSpans(frame, kdims=[_TIME, "time_end"], vdims=["phase"]).opts(
-        color=hv.dim("phase").categorize(colours), alpha=0.35, line_alpha=0, framewise=True)
+    return {
+        "time": np.array([t[np.nonzero(phase == c)[0][0]] for c in codes], "datetime64[ns]"),
+        "time_end": np.array([t[np.nonzero(phase == c)[0][-1]] for c in codes],
+                             "datetime64[ns]"),
+        "phase": np.array([_PHASE_NAMES[c] for c in codes], object),
+        "colour": np.array([PHASE_COLOURS[c] for c in codes], object)}
 
 
 def phase_spans(trip) -> hv.VSpans:
     """The sail-out, operation and sail-in of a trip as shaded time spans."""
-    t, phase, _ = _trip_steps(trip)
-    return _phase_spans(t, phase)
+    # The span's start is the panels' "time" axis, so that every layer shares one range.
+    return hv.VSpans(pd.DataFrame(phase_span_columns(trip)), kdims=[_TIME, "time_end"],
+                     vdims=["phase", "colour"]).opts(color="colour", alpha=0.35, line_alpha=0,
+                                                     framewise=True)
 
 
-def trip_bodies(trip) -> list:
-    """The data of the five panels of :func:`trip_panels` (curves, no shading or limits)."""
+#: Per panel of :func:`trip_bodies`: per layer, its value dimension, the trip variable it
+#: shows, its colour and label (the legend of the panels with several layers).
+_TRIP_LAYERS = (
+    (("bow_heave", "bow_heave", "#1f77b4", None),),
+    (("msi", "msi", "#6a3d9a", None),),
+    (("hs", "hs", "#000000", "total"), ("hs", "hs_sea", "#2ca02c", "sea"),
+     ("hs", "hs_swell", "#ff7f0e", "swell")),
+    (("tp_swell", "tp_swell", "#ff7f0e", None),),
+    (("direction", "dir_swell", "#ff7f0e", "swell from"),
+     ("direction", "course", "#1f77b4", "vessel course")),
+)
+
+
+def trip_body_columns(trip) -> list[list[dict]]:
+    """The columns of :func:`trip_bodies`, per panel and layer: ``time`` and the layer's
+    value (named after its value dimension)."""
     t, _, v = _trip_steps(trip)
-    # An explicit time range per trip: a range shared between panels otherwise only grows.
-    xlim = (t[0], t[-1]) if t.size else (None, None)
+    return [[{"time": t, dim: v[key]} for dim, key, _, _ in layers] for layers in _TRIP_LAYERS]
 
-    def curve(name, key, colour, ylabel):
-        return hv.Curve((t, v[key]), _TIME, hv.Dimension(name, label=ylabel)).opts(
-            color=colour, line_width=2, tools=["hover"], framewise=True, xlim=xlim)
 
-    def scatter(key, colour, what):
-        return hv.Scatter((t, v[key]), _TIME, hv.Dimension("direction", label="Direction [°]",
-                                                           range=(0, 360))).relabel(what).opts(
-            color=colour, size=3, framewise=True, xlim=xlim)
+def trip_bodies(trip, *, hooks=None) -> list:
+    """The data of the five panels of :func:`trip_panels` (curves, no shading or limits).
 
-    return [
-        curve("bow_heave", "bow_heave", "#1f77b4", label("bow_heave")),
-        curve("msi", "msi", "#6a3d9a", label("msi")),
-        curve("hs", "hs", "#000000", "Hs [m]").relabel("total")
-        * curve("hs", "hs_sea", "#2ca02c", "Hs [m]").relabel("sea")
-        * curve("hs", "hs_swell", "#ff7f0e", "Hs [m]").relabel("swell"),
-        curve("tp_swell", "tp_swell", "#ff7f0e", label("tp_swell")),
-        scatter("dir_swell", "#ff7f0e", "swell from") * scatter("course", "#1f77b4",
-                                                                "vessel course"),
-    ]
+    ``hooks[i][j]``, optional, is a list of HoloViews hooks for layer ``j`` of panel ``i``.
+    """
+    columns = trip_body_columns(trip)
+    out = []
+    for i, layers in enumerate(_TRIP_LAYERS):
+        body = None
+        for j, ((dim, _, colour, what), cols) in enumerate(zip(layers, columns[i], strict=True)):
+            opts = {"color": colour, "framewise": True,
+                    "hooks": [] if hooks is None else list(hooks[i][j])}
+            if dim == "direction":
+                layer = hv.Scatter((cols["time"], cols[dim]), _TIME, hv.Dimension(
+                    "direction", label="Direction [°]", range=(0, 360))).opts(size=3, **opts)
+            else:
+                ylabel = "Hs [m]" if dim == "hs" else label(dim)
+                layer = hv.Curve((cols["time"], cols[dim]), _TIME, hv.Dimension(
+                    dim, label=ylabel)).opts(line_width=2, tools=["hover"], **opts)
+            layer = layer.relabel(what) if what else layer
+            body = layer if body is None else body * layer
+        out.append(body)
+    return out
+
+
+def trip_panel_ranges(trip, verdict) -> list[tuple[tuple | None, tuple | None]]:
+    """Per panel of :func:`trip_panels` (with :func:`trip_marks`), the (x, y) ranges HoloViews
+    draws it with: the trip's time span, and the values of its layers and limits padded by
+    10 % of their span on each side (HoloViews' padding of a curve). None where HoloViews
+    decides alone: no trip, no finite or one single value, and the directions' fixed 0–360°.
+    """
+    t, _, _ = _trip_steps(trip)
+    x = (t[0], t[-1]) if t.size else None
+    limits = [next(v for k, v in limit.items() if k != "time")
+              for limit, _ in trip_mark_columns(trip, verdict)]
+    out = []
+    for i, layers in enumerate(trip_body_columns(trip)):
+        if i == 4:
+            out.append((x, None))
+            continue
+        values = [np.asarray(cols[k], float) for cols in layers for k in cols if k != "time"]
+        values += [np.asarray(limits[i], float)] if i < 2 else []
+        v = np.concatenate(values)
+        v = v[np.isfinite(v)]
+        if v.size == 0 or v.min() == v.max():
+            out.append((x, None))
+            continue
+        lo, hi = float(v.min()), float(v.max())
+        out.append((x, hv.core.util.range_pad(lo, hi, 0.1)))
+    return out
 
 
 def trip_panels(trip) -> list[hv.Overlay]:

@@ -26,9 +26,11 @@ from __future__ import annotations
 import ast
 import asyncio
 import collections
+import concurrent.futures
 import contextlib
 import itertools
 import json
+import logging
 import tempfile
 import threading
 import time
@@ -47,7 +49,14 @@ from ..errors import DataFileError, OwmError, ScenarioError
 from ..nomenclature import NOMENCLATURE
 from ..route import Route
 from ..scenario import Results, Scenario
-from ..trips import SpeedRule, simulate_adaptive
+from ..trips import (
+    SpeedRule,
+    StateMemo,
+    Timeline,
+    evaluate_agents,
+    simulate_adaptive,
+    trip_timeline,
+)
 
 __all__ = [
     "COASTLINE",
@@ -88,6 +97,9 @@ CRITERIA_PARAMETERS = ("msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing"
                        "require_sail_in")
 #: Scenario parameters that change the trips but not the window grid.
 TRIP_PARAMETERS = ("operation_hours", "departure_hours", "max_time_at_sea_hours")
+#: Step of the work-duration box [h]; after a run, the work durations one step either side
+#: are evaluated ahead (:func:`prefetch_work_durations`).
+WORK_STEP_H = 0.5
 _NOT_INPUTS = ("name", "title", "base_dir")
 _FILE_FIELDS = (("data.metocean", "metocean"), ("data.bathymetry", "bathymetry"),
                 ("data.vessel", "vessel"))
@@ -326,6 +338,9 @@ class RunOutput:
         speeds (:func:`adaptation_baseline`), for the comparison; None without adaptation.
     baseline_maxima : xarray.Dataset or None
         :func:`owm_panel.windows.phase_maxima` of ``baseline``.
+    states_evaluated, states_found : int or None
+        With a :class:`~owm_panel.trips.StateMemo`: distinct states this run sampled and
+        evaluated, and those it found evaluated by an earlier run (None without a memo).
     """
 
     scenario: Scenario
@@ -337,6 +352,8 @@ class RunOutput:
     seconds: float
     baseline: xr.Dataset | None = None
     baseline_maxima: xr.Dataset | None = None
+    states_evaluated: int | None = None
+    states_found: int | None = None
 
 
 def _stage(progress, name):
@@ -349,7 +366,7 @@ def _stage(progress, name):
     return report
 
 
-def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
+def compute(scenario: Scenario, *, grid=None, progress=None, memo=None) -> RunOutput:
     """Simulate ``scenario`` (trips, grid unless given, maxima, calibration); thread-safe.
 
     Parameters
@@ -360,13 +377,17 @@ def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
         A window grid still valid for ``scenario`` (only trip inputs changed): reused.
     progress : callable, optional
         ``progress(fraction)`` with a fraction in [0, 1].
+    memo : owm_panel.trips.StateMemo, optional
+        States of earlier runs with the same ``scenario.physics_key()`` (:func:`state_memo`):
+        a route, speed or work-duration change then evaluates only the states it changed.
     """
     start = time.perf_counter()
     _, _, rao = scenario.load_inputs()
     # Build (or load) the engine tables first, so that a first run shows their progress.
     scenario.make_engine(rao, progress=_stage(progress, "engine"))
     _stage(progress, "engine")(1, 1)
-    res = scenario.run(progress=_stage(progress, "trips"), window_grid=grid is None)
+    tally = None if memo is None else _Tally(memo)
+    res = scenario.run(progress=_stage(progress, "trips"), window_grid=grid is None, memo=tally)
     baseline = None
     if scenario.speed_rule() is not None:  # the adapted plan: transits and a plain baseline
         if grid is None:
@@ -386,7 +407,16 @@ def compute(scenario: Scenario, *, grid=None, progress=None) -> RunOutput:
     return RunOutput(scenario=scenario, trips=trips, grid=grid, maxima=maxima,
                      trip_maxima=tmax, calibration=calibration,
                      seconds=time.perf_counter() - start, baseline=baseline,
-                     baseline_maxima=None if baseline is None else windows.phase_maxima(baseline))
+                     baseline_maxima=None if baseline is None else windows.phase_maxima(baseline),
+                     states_evaluated=None if tally is None else tally.evaluated,
+                     states_found=None if tally is None else tally.found)
+
+
+def _plan_shape(out: RunOutput) -> tuple:
+    """What decides whether the views' plots can take a run's results as new columns: the
+    window grid's and the ensemble's sizes (a trip of any length is sent as new columns)."""
+    grid = None if out.grid is None else tuple(out.grid.sizes.items())
+    return grid, out.trips.sizes.get("member", 0)
 
 
 class _RunCache:
@@ -434,8 +464,100 @@ class _RunCache:
         with self._lock:
             self._items.clear()
 
+    def runs(self) -> list:
+        """The cached run outputs, oldest first (a copy)."""
+        with self._lock:
+            return list(self._items.values())
+
 
 _RUNS = _RunCache()
+
+_MEMOS: collections.OrderedDict = collections.OrderedDict()
+_MEMOS_LOCK = threading.Lock()
+
+
+class _Tally:
+    """A :class:`~owm_panel.trips.StateMemo` as one run sees it: counts the states that run
+    evaluated and the ones it found (other sessions may use the memo meanwhile)."""
+
+    def __init__(self, memo: StateMemo):
+        self.memo, self.evaluated, self.found = memo, 0, 0
+
+    def evaluate(self, points, compute):
+        def counted(*states):
+            self.evaluated += states[0].size
+            return compute(*states)
+
+        before = self.evaluated
+        out = self.memo.evaluate(points, counted)
+        self.found += points[0].size - (self.evaluated - before)
+        return out
+
+
+def prefetch_work_durations(scenario: Scenario, memo: StateMemo, *, step_h=WORK_STEP_H) -> int:
+    """Evaluate into ``memo`` the states of the work durations one ``step_h`` either side of
+    ``scenario``'s (its trips' work at the site and sail-in), so that the next step of the
+    work-duration box evaluates no state. Runs in a worker thread after a run; returns the
+    number of states evaluated. A duration the data or the longest time at sea does not allow
+    is skipped (its run will say why)."""
+    if scenario.speed_rule() is not None:
+        return 0  # adapted trips have timelines of their own
+    met, bathy, rao = scenario.load_inputs()
+    eng = scenario.make_engine(rao)
+    out, back = scenario.routes()
+    heading = (float(scenario.landings[0]) + 180.0) % 360.0
+    tally = _Tally(memo)
+    for hours in (scenario.operation_hours - step_h, scenario.operation_hours + step_h):
+        total = (out.duration + back.duration) / 3600.0 + hours
+        if hours < 0 or total > scenario.max_time_at_sea_hours:
+            continue
+        tl = trip_timeline(out, back, operation_s=hours * 3600.0,
+                           time_step_s=scenario.time_step_s, site_heading=heading)
+        later = tl.phase[0] >= 1  # the sail-out does not depend on the work duration
+        tl = Timeline(*(getattr(tl, f)[:, later] for f in ("tau", "lon", "lat", "course",
+                                                           "speed", "phase")))
+        try:
+            evaluate_agents(met, bathy, eng, scenario.departures(), tl,
+                            measure=scenario.msi_measure, msi_channel=scenario.msi_point,
+                            memo=tally)
+        except OwmError:
+            continue
+    return tally.evaluated
+
+
+#: One thread for every session's look-ahead: it never competes with more than one run.
+_PREFETCH = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="owm-prefetch")
+
+
+def _report_failure(future):
+    if not future.cancelled() and future.exception() is not None:
+        exc = future.exception()
+        logging.getLogger(__name__).error("look-ahead of work durations failed",
+                                          exc_info=(type(exc), exc, exc.__traceback__))
+
+
+def _run_notes(out: RunOutput, *, grid_kept: bool) -> str:
+    notes = ["window grid kept"] if grid_kept else []
+    if out.states_evaluated is not None and out.states_found:
+        total = out.states_evaluated + out.states_found
+        notes.append(f"{out.states_evaluated:,} of {total:,} states new")
+    return f" ({'; '.join(notes)})" if notes else ""
+
+
+def state_memo(scenario: Scenario, *, keep=2) -> StateMemo | None:
+    """The :class:`~owm_panel.trips.StateMemo` of ``scenario``'s physics, shared by the
+    sessions of a server (the ``keep`` most recent physics contexts are held); None when an
+    input file is missing (the run will say which)."""
+    try:
+        key = scenario.physics_key()
+    except OSError:
+        return None
+    with _MEMOS_LOCK:
+        memo = _MEMOS.pop(key, None) or StateMemo()
+        _MEMOS[key] = memo
+        while len(_MEMOS) > keep:
+            _MEMOS.popitem(last=False)
+    return memo
 
 
 # --------------------------------------------------------------------------------------------
@@ -498,13 +620,17 @@ class PlanState(param.Parameterized):
         super().__init__(scenario=Scenario())
         #: Context manager factory wrapped around each batch of result updates,
         #: ``batch(structural=...)``: the app installs Panel's ``hold``, freezing the model
-        #: graph only when plots are rebuilt (a new run or trip). New limits only send new
-        #: columns (views' live sources), and a freeze would re-walk the page's whole model
-        #: graph (~0.3 s) for nothing.
+        #: graph only when plots are rebuilt (the first results, a grid of another shape).
+        #: New limits, a new trip or a re-run of the same plan shape only send new columns
+        #: (views' live sources), and a freeze would re-walk the page's whole model graph
+        #: (~0.2 s) for nothing.
         self.batch = lambda *, structural=False: contextlib.nullcontext()
         self.folder = DataFolder(SAMPLE_DIR if data_dir is None else data_dir)
         self._trip_key = None
         self._run: RunOutput | None = None
+        #: The background evaluation started after the last run (a concurrent future of the
+        #: number of states :func:`prefetch_work_durations` evaluated), or None.
+        self.prefetch = None
         self._grid_dirty = True
         self._rerun = False
         self._refresh_catalogue()
@@ -705,12 +831,13 @@ class PlanState(param.Parameterized):
                     return self._fail(exc)
                 reuse = None if self._grid_dirty or self._run is None else self._run.grid
                 self._grid_dirty = False  # a grid input changed during the run sets it again
-                out = _RUNS.get(snap, self.folder)
+                out, memo = _RUNS.get(snap, self.folder), None
                 if out is None:
                     self.status = "running…"
+                    memo = state_memo(snap)
                     try:
                         out = await asyncio.to_thread(compute, snap, grid=reuse,
-                                                      progress=self._progress)
+                                                      progress=self._progress, memo=memo)
                     except OwmError as exc:
                         self._grid_dirty = self._grid_dirty or reuse is None
                         return self._fail(exc)
@@ -718,9 +845,13 @@ class PlanState(param.Parameterized):
                 self._accept(out)
                 fresh = generation == self.generation
                 self.stale = not fresh
+                if fresh and memo is not None:
+                    # the next step of the work-duration box then evaluates no state
+                    self.prefetch = _PREFETCH.submit(prefetch_work_durations, snap, memo)
+                    self.prefetch.add_done_callback(_report_failure)
                 n = out.trips.sizes["trip"]
-                self.status = (f"{n} trips simulated in {out.seconds:.2f} s"
-                               + ("" if reuse is None else " (window grid kept)"))
+                self.status = f"{n} trips simulated in {out.seconds:.2f} s" + _run_notes(
+                    out, grid_kept=reuse is not None)
                 if fresh or not (self._rerun or self.auto_run):
                     return fresh
         finally:
@@ -743,11 +874,12 @@ class PlanState(param.Parameterized):
         return True
 
     def _accept(self, out: RunOutput):
+        structural = self._run is None or _plan_shape(self._run) != _plan_shape(out)
         self._run = out
         n = out.trips.sizes["trip"]
         with param.parameterized.discard_events(self):
             self.selected_trip = min(self.selected_trip, n - 1)
-        self._evaluate(structural=True)
+        self._evaluate(structural=structural)
 
     def _evaluate(self, *, structural: bool):
         """Judge the stored maxima against the current criteria (no physics); ``structural``
@@ -776,7 +908,7 @@ class PlanState(param.Parameterized):
         values = {"evaluated": evaluated, "comparison": comparison,
                   "grid": None if grid is None else live_grid(grid, criteria),
                   **self._selection(evaluated, comparison)}
-        with self.batch(structural=structural or "trip" in values):
+        with self.batch(structural=structural):
             self.param.update(**values)  # one event: every view redraws once
 
     def _compare(self, criteria, judged) -> dict:
@@ -801,7 +933,7 @@ class PlanState(param.Parameterized):
 
     def _select(self, *, keep_cursor=True):
         values = self._selection(self.evaluated, self.comparison, keep_cursor=keep_cursor)
-        with self.batch(structural="trip" in values):
+        with self.batch():
             self.param.update(**values)
 
     def _selection(self, ev, comparison, *, keep_cursor=True) -> dict:

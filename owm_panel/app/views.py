@@ -71,6 +71,20 @@ def _source_names(element) -> dict:
     return names
 
 
+def _weak_hook(method):
+    """A HoloViews hook calling the bound ``method`` while its object lives. HoloViews keeps
+    every hook in module-level option trees for the server's life: the hook holds the object
+    weakly, so that a discarded session can be freed."""
+    capture = weakref.WeakMethod(method)
+
+    def hook(plot, element):
+        bound = capture()
+        if bound is not None:
+            bound(plot, element)
+
+    return hook
+
+
 class _LiveSources:
     """The Bokeh data sources of the plots drawn from one element, captured by a HoloViews
     hook, so that new values for the same glyph are sent as new columns.
@@ -81,16 +95,7 @@ class _LiveSources:
 
     def __init__(self):
         self.sources = []  # (source, {source column: element column}, weakref to its plot)
-        # HoloViews keeps every hook in module-level option trees for the server's life: the
-        # hook holds this object weakly, so that a discarded session can be freed.
-        capture = weakref.WeakMethod(self._capture)
-
-        def hook(plot, element):
-            method = capture()
-            if method is not None:
-                method(plot, element)
-
-        self.hook = hook
+        self.hook = _weak_hook(self._capture)
 
     def _capture(self, plot, element):
         source = plot.handles.get("source")
@@ -126,6 +131,31 @@ class _LiveSources:
         return True
 
 
+class _LiveRanges:
+    """The x and y ranges of the figure drawn from one element, captured by a HoloViews hook
+    (held weakly, as :class:`_LiveSources`), so that data sent as new columns get the axes a
+    redraw would give them. HoloViews keeps using these range models (its pointer streams
+    clip the pointer to them), so they are updated, never replaced."""
+
+    def __init__(self):
+        self.ranges = []  # (x_range, y_range)
+        self.hook = _weak_hook(self._capture)
+
+    def _capture(self, plot, element):
+        pair = (plot.handles.get("x_range"), plot.handles.get("y_range"))
+        if not any(p[0] is pair[0] for p in self.ranges):
+            self.ranges.append(pair)
+
+    def set(self, x=None, y=None) -> None:
+        """Give the live ranges new (start, end) pairs; None leaves an axis as it is."""
+        self.ranges = [p for p in self.ranges if p[0] is not None and p[0].document is not None]
+        for pair in self.ranges:
+            for model, span in zip(pair, (x, y), strict=True):
+                if model is not None and span is not None:
+                    _in_document(model.document, partial(model.update, start=span[0],
+                                                          end=span[1]))
+
+
 def _send(source, data: dict) -> None:
     """Give a data source new columns (:func:`_in_document`)."""
     _in_document(source.document, partial(setattr, source, "data", data))
@@ -153,10 +183,12 @@ class MapView(pn.viewable.Viewer):
         self.state = state
         self._shown = None
         self._marker, self._failure_marker = _LiveSources(), _LiveSources()
+        self._track = _LiveSources()
         self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
                                        css_classes=["owm-map"])
         state.param.watch(self._on_cursor, ["cursor_time"])
         state.param.watch(self._on_failure, ["failure_point"])
+        state.param.watch(self._on_trip, ["trip"])
         state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry"])
 
     def _overlay(self):
@@ -170,14 +202,19 @@ class MapView(pn.viewable.Viewer):
         self._draw.add_subscriber(self._on_draw)
         legs = hv.DynamicMap(pn.bind(self._legs, st.scenario.param.route_out,
                                      st.scenario.param.route_back))
-        track = hv.DynamicMap(pn.bind(plots.trip_track, st.param.trip))
-        # drawn with the route; the cursor and the failure point move them by new columns
+        # drawn with the route; a new trip, the cursor and the failure point are sent as new
+        # columns of the drawn sources (see TripView)
+        self._track.reset()
         self._marker.reset()
         self._failure_marker.reset()
+        track = hv.DynamicMap(lambda: plots.trip_track(st.trip).opts(hooks=[self._track.hook]),
+                              streams=[hv.streams.Stream()])
+        self._track_map = track
         vessel = hv.DynamicMap(lambda: plots.vessel_marker(
-            st.vessel_at(st.cursor_time)).opts(hooks=[self._marker.hook]))
+            st.vessel_at(st.cursor_time)).opts(hooks=[self._marker.hook]),
+            streams=[hv.streams.Stream()])
         failure = hv.DynamicMap(lambda: plots.failure_marker(st.failure_point).opts(
-            hooks=[self._failure_marker.hook]))
+            hooks=[self._failure_marker.hook]), streams=[hv.streams.Stream()])
         self._marker_maps = (vessel, failure)
         places = hv.DynamicMap(pn.bind(plots.place_markers, st.scenario.param.route_out))
         alternatives = hv.DynamicMap(pn.bind(plots.alternative_routes,
@@ -207,6 +244,10 @@ class MapView(pn.viewable.Viewer):
         st = self.state
         if not self._marker.patch(plots.vessel_marker_columns(st.vessel_at(st.cursor_time))):
             self._marker_maps[0].event()
+
+    def _on_trip(self, *events):
+        if not self._track.patch(plots.trip_track_columns(self.state.trip)):
+            self._track_map.event()
 
     def _on_failure(self, *events):
         if not self._failure_marker.patch(plots.failure_marker_columns(self.state.failure_point)):
@@ -340,22 +381,31 @@ class TripView(pn.viewable.Viewer):
         self.state = state
         self._cached = (object(), None)  # (trip shown, its panels): nothing shown yet
         st = state
-        # cache_size=1: axis ranges come from the trip shown, never from earlier ones
-        spans = [hv.DynamicMap(pn.bind(plots.phase_spans, st.param.trip), cache_size=1)
-                 for _ in range(5)]
-        bodies = [hv.DynamicMap(pn.bind(self._body, i, st.param.trip), cache_size=1)
-                  for i in range(5)]
-        # Limits and failure are their own layers, drawn with the trip; a new verdict (limits,
-        # failure) sends their new columns to the browser (_on_verdict), nothing else.
+        # A new trip (a click, a run) sends each layer's new columns to the source it is drawn
+        # with and sets the axes HoloViews would give them (plots.trip_panel_ranges): a
+        # HoloViews redraw of the five panels costs ~1 s on the server. The maps below redraw
+        # through HoloViews only where there is no live source to send to (not drawn yet, or a
+        # glyph value that HoloViews drew as one constant).
+        self._span_sources = [_LiveSources() for _ in range(5)]
+        self._body_sources = [[_LiveSources() for _ in layers]
+                              for layers in plots.trip_body_columns(None)]
         self._limit_sources = [_LiveSources() for _ in range(2)]
         self._failure_sources = [_LiveSources() for _ in range(2)]
-        self._y_ranges = [[] for _ in range(2)]
-        marks = [hv.DynamicMap(pn.bind(self._marks, i, st.param.trip), cache_size=1)
-                 for i in range(2)]
-        self._marks_maps = marks
+        self._ranges = [_LiveRanges() for _ in range(5)]
+        # cache_size=1: one frame per map; a parameterless Stream lets .event() redraw a map
+        spans = [hv.DynamicMap(partial(self._spans, i), streams=[hv.streams.Stream()],
+                               cache_size=1) for i in range(5)]
+        bodies = [hv.DynamicMap(partial(self._body, i), streams=[hv.streams.Stream()],
+                                cache_size=1) for i in range(5)]
+        marks = [hv.DynamicMap(partial(self._marks, i), streams=[hv.streams.Stream()],
+                               cache_size=1) for i in range(2)]
+        self._maps = [[spans[i], bodies[i], *marks[i:i + 1]] if i < 2 else [spans[i], bodies[i]]
+                      for i in range(5)]
+        st.param.watch(self._on_trip, ["trip"])
         st.param.watch(self._on_verdict, ["verdict"])
         self._dmaps = [(spans[i] * bodies[i] * marks[i] if i < 2 else spans[i] * bodies[i])
-                       .opts(**plots.trip_panel_options(i)) for i in range(5)]
+                       .opts(**plots.trip_panel_options(i), hooks=[self._ranges[i].hook])
+                       for i in range(5)]
         self._pointers = []
         for dmap in spans:  # pointer streams reach the browser from single-element maps
             pointer = hv.streams.PointerX(source=dmap)
@@ -368,39 +418,51 @@ class TripView(pn.viewable.Viewer):
         self._layout = pn.Column(title, plot, css_classes=["owm-trip"],
                                  sizing_mode="stretch_width")
 
-    def _body(self, i, trip):
+    def _spans(self, i):
+        return plots.phase_spans(self.state.trip).opts(hooks=[self._span_sources[i].hook])
+
+    def _body(self, i):
+        trip = self.state.trip
         if self._cached[0] is not trip:  # build the five panels' data once per trip
-            self._cached = (trip, plots.trip_bodies(trip))
+            hooks = [[[live.hook] for live in panel] for panel in self._body_sources]
+            self._cached = (trip, plots.trip_bodies(trip, hooks=hooks))
         return self._cached[1][i]
 
-    def _marks(self, i, trip):
-        limit, failure = plots.trip_marks(trip, self.state.verdict)[i].values()
-
-        view = weakref.ref(self)  # hooks outlive their session (see _LiveSources)
-
-        def keep_range(plot, element):
-            y_range, me = plot.handles.get("y_range"), view()
-            kept = [] if me is None else me._y_ranges[i]
-            if me is not None and y_range is not None and not any(r is y_range for r in kept):
-                kept.append(y_range)
-
-        return (limit.opts(hooks=[self._limit_sources[i].hook, keep_range])
+    def _marks(self, i):
+        limit, failure = plots.trip_marks(self.state.trip, self.state.verdict)[i].values()
+        return (limit.opts(hooks=[self._limit_sources[i].hook])
                 * failure.opts(hooks=[self._failure_sources[i].hook]))
 
+    def _patch_marks(self, i, limit, failure) -> bool:
+        return self._limit_sources[i].patch(limit) and self._failure_sources[i].patch(failure)
+
+    def _on_trip(self, *events):
+        trip = self.state.trip
+        spans = plots.phase_span_columns(trip)
+        bodies = plots.trip_body_columns(trip)
+        marks = plots.trip_mark_columns(trip, self.state.verdict)
+        ranges = plots.trip_panel_ranges(trip, self.state.verdict)
+        for i, maps in enumerate(self._maps):
+            sent = self._span_sources[i].patch(spans) and all(
+                live.patch(cols) for live, cols in zip(self._body_sources[i], bodies[i],
+                                                       strict=True))
+            if sent and i < 2:
+                sent = self._patch_marks(i, *marks[i])
+            if sent:
+                self._ranges[i].set(*ranges[i])
+            else:
+                for dmap in maps:
+                    dmap.event()
+
     def _on_verdict(self, *events):
-        marks = plots.trip_mark_columns(self.state.trip, self.state.verdict)
+        trip, verdict = self.state.trip, self.state.verdict
+        marks = plots.trip_mark_columns(trip, verdict)
+        ranges = plots.trip_panel_ranges(trip, verdict)
         for i, (limit, failure) in enumerate(marks):
-            if self._limit_sources[i].patch(limit) and self._failure_sources[i].patch(failure):
-                values = next(v for k, v in limit.items() if k != "time")
-                top = np.nanmax(values, initial=-np.inf)
-                for y_range in self._y_ranges[i]:
-                    if y_range.document is not None and np.isfinite(top) and (
-                            y_range.end is not None and top >= y_range.end):  # fmt: skip
-                        # a raised limit stays in view (the axis was fitted to the old one)
-                        _in_document(y_range.document, partial(
-                            setattr, y_range, "end", top + 0.08 * (top - (y_range.start or 0))))
-                continue
-            self._marks_maps[i].event()  # no live plot to patch: redraw through HoloViews
+            if self._patch_marks(i, limit, failure):
+                self._ranges[i].set(y=ranges[i][1])  # a new limit stays in view
+            else:
+                self._maps[i][2].event()  # no live plot to patch: redraw through HoloViews
 
     @staticmethod
     def _title(verdict):

@@ -1,0 +1,103 @@
+"""Benchmark (issue 6): what an app re-run costs on the forecast, with and without the memo of
+evaluated states, and what a new trip costs the trip plot, sent as columns or redrawn.
+
+Run from the project root::
+
+    .venv/bin/python benchmarks/bench_app.py
+
+Server side only (the browser's part is timed by tests/test_app_browser.py). Each case is
+timed as the median CPU time of a few repetitions, and printed with its ratio against the
+baseline measured in the same process:
+
+- a work-duration step (−0.5 h) after the look-ahead, and a faster last leg: ``state.compute``
+  with the session's ``StateMemo`` against the same call without it;
+- a new trip in the trip plot: sending the new columns and ranges to the drawn sources
+  (``TripView._on_trip``) against a HoloViews redraw of the five panels (``.event()`` on every
+  map, what the app did before).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import statistics
+import time
+
+from bokeh.document import Document
+
+from owm_panel.app import main, state, views
+from owm_panel.app.state import WORK_STEP_H, compute, prefetch_work_durations, state_memo
+from owm_panel.scenario import Scenario
+
+
+def cpu(fn, *, repeat=5):
+    """Median CPU time of ``repeat`` calls [s] (and the last result)."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = fn()
+        times.append(time.process_time() - t0)
+    return statistics.median(times), out
+
+
+def reruns():
+    sc = Scenario.from_toml(state.DEFAULT_SCENARIO)
+    memo = state_memo(sc)
+    first = compute(sc, memo=memo)
+    prefetch_work_durations(sc, memo)
+    shorter = Scenario.from_dict(sc.to_dict(), base_dir=sc.base_dir)
+    shorter.operation_hours = sc.operation_hours - WORK_STEP_H
+    faster = Scenario.from_dict(sc.to_dict(), base_dir=sc.base_dir)
+    route = [list(p) for p in faster.route_out]
+    route[-2][2] += 2.0
+    faster.route_out = route
+    compute(faster, memo=memo)  # the memo then holds the faster route's states too
+    rows = []
+    for label, sc2, grid in (("work duration −0.5 h (grid kept)", shorter, first.grid),
+                             ("last leg +2 kn (grid re-run)", faster, None)):
+        plain, _ = cpu(lambda s=sc2, g=grid: compute(s, grid=g))
+        memo_s, out = cpu(lambda s=sc2, g=grid: compute(s, grid=g, memo=memo))
+        rows.append((label, plain, memo_s, out.states_evaluated, out.states_found))
+    return rows
+
+
+def trip_plot():
+    doc = Document()
+    page = main.create_app()
+    page.server_doc(doc)
+    plan = page.app_state
+    asyncio.run(plan.run())
+    import gc
+
+    view = next(o for o in gc.get_objects()
+                if isinstance(o, views.TripView) and o.state is plan)
+    trips = [plan.last_run.trips.isel(trip=i) for i in range(plan.last_run.trips.sizes["trip"])]
+    k = {"i": 0}
+
+    def new_trip():
+        k["i"] = (k["i"] + 1) % len(trips)
+        plan.trip = trips[k["i"]]
+
+    def redraw():
+        new_trip()
+        for maps in view._maps:
+            for dmap in maps:
+                dmap.event()
+
+    sent, _ = cpu(new_trip, repeat=9)  # the view's watcher sends the columns
+    drawn, _ = cpu(redraw, repeat=9)
+    return sent, drawn - sent  # the redraw case also sent the columns first
+
+
+def main_():
+    print("app re-runs on the forecast (CPU, median of 5):")
+    print(f"{'change':34s} {'no memo [s]':>11s} {'memo [s]':>9s} {'ratio':>6s}  states new/found")
+    for label, plain, memo_s, new, found in reruns():
+        print(f"{label:34s} {plain:11.3f} {memo_s:9.3f} {plain / memo_s:6.1f}  {new:,}/{found:,}")
+    sent, drawn = trip_plot()
+    print("a new trip in the trip plot (CPU, median of 9):")
+    print(f"  HoloViews redraw of the 5 panels {drawn:.3f} s; columns and ranges sent "
+          f"{sent:.3f} s; ratio {drawn / sent:.1f}")
+
+
+if __name__ == "__main__":
+    main_()
