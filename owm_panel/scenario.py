@@ -512,16 +512,20 @@ class Scenario(param.Parameterized):
         """Per-trip criteria, plus the time at sea: with adapted speeds a trip may come back
         later than planned, and one longer than ``max_time_at_sea_hours`` is not feasible."""
         ev = windows.evaluate_trips(trips, self.criteria())
-        # in float hours: xarray's max of a timedelta array with NaT (the padding after an
-        # adapted trip's return) is NaT, which would hide every trip longer than allowed
-        hours = ((trips["time"] - trips["departure"]) / np.timedelta64(1, "h")).where(
-            trips["phase"] >= 0).max("step")
-        ev["time_at_sea"] = hours.astype(float)
-        ev["time_at_sea"].attrs.update(long_name="time from departure to the return", units="h")
-        over = ev["time_at_sea"] > self.max_time_at_sea_hours + 1e-9
-        ev["feasible"] = ev["feasible"] & ~over
-        ev["over_time_at_sea"] = over
-        return ev
+        # in float hours, in numpy: xarray's max of a timedelta array with NaT (the padding
+        # after an adapted trip's return) is NaT, which would hide every trip longer than
+        # allowed; and xarray's where/max/assign per variable cost a tenth of a cached run
+        time, phase = trips["time"], trips["phase"].values
+        since = (time.values - trips["departure"].values[..., None]) / np.timedelta64(1, "h")
+        at_sea = np.where(np.broadcast_to(phase >= 0, since.shape), since, -np.inf).max(-1)
+        hours = np.where(np.isfinite(at_sea), at_sea, np.nan)
+        over = hours > self.max_time_at_sea_hours + 1e-9
+        dims = time.dims[:-1]
+        return ev.assign(
+            time_at_sea=(dims, hours, {"long_name": "time from departure to the return",
+                                       "units": "h"}),
+            feasible=(dims, ev["feasible"].values & ~over, ev["feasible"].attrs),
+            over_time_at_sea=(dims, over))
 
     def window_grid(self, met, bathy, eng, *, components=None):
         """The seed's Figure 10: per day × working hour, bow heave at the site and the maximum
