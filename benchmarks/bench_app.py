@@ -25,7 +25,7 @@ import time
 from bokeh.document import Document
 
 from owm_panel.app import main, state, views
-from owm_panel.app.state import WORK_STEP_H, compute, prefetch_work_durations, state_memo
+from owm_panel.app.state import WORK_STEP_H, compute, prefetch_work_durations
 from owm_panel.scenario import Scenario
 
 
@@ -39,24 +39,33 @@ def cpu(fn, *, repeat=5):
     return statistics.median(times), out
 
 
-def reruns():
+def reruns(*, repeat=3):
+    """Per change: median CPU of the re-run without memo, and of the re-run with a memo that
+    holds what the session had before the change (the first run and its look-ahead)."""
+    from owm_panel.trips import StateMemo
+
     sc = Scenario.from_toml(state.DEFAULT_SCENARIO)
-    memo = state_memo(sc)
-    first = compute(sc, memo=memo)
-    prefetch_work_durations(sc, memo)
+    grid = compute(sc).grid
     shorter = Scenario.from_dict(sc.to_dict(), base_dir=sc.base_dir)
     shorter.operation_hours = sc.operation_hours - WORK_STEP_H
     faster = Scenario.from_dict(sc.to_dict(), base_dir=sc.base_dir)
     route = [list(p) for p in faster.route_out]
     route[-2][2] += 2.0
     faster.route_out = route
-    compute(faster, memo=memo)  # the memo then holds the faster route's states too
     rows = []
-    for label, sc2, grid in (("work duration −0.5 h (grid kept)", shorter, first.grid),
-                             ("last leg +2 kn (grid re-run)", faster, None)):
-        plain, _ = cpu(lambda s=sc2, g=grid: compute(s, grid=g))
-        memo_s, out = cpu(lambda s=sc2, g=grid: compute(s, grid=g, memo=memo))
-        rows.append((label, plain, memo_s, out.states_evaluated, out.states_found))
+    for label, changed, kept in (("work duration −0.5 h (grid kept)", shorter, grid),
+                                 ("last leg +2 kn (grid re-run)", faster, None)):
+        plain, _ = cpu(lambda c=changed, g=kept: compute(c, grid=g), repeat=repeat)
+        times = []
+        for _ in range(repeat):
+            memo = StateMemo()  # what the session holds before the change
+            compute(sc, memo=memo)
+            prefetch_work_durations(sc, memo)
+            t, out = cpu(lambda c=changed, g=kept, m=memo: compute(c, grid=g, memo=m),
+                         repeat=1)
+            times.append(t)
+        rows.append((label, plain, statistics.median(times), out.states_evaluated,
+                     out.states_found))
     return rows
 
 
@@ -89,7 +98,7 @@ def trip_plot():
 
 
 def main_():
-    print("app re-runs on the forecast (CPU, median of 5):")
+    print("app re-runs on the forecast (CPU, median of 3):")
     print(f"{'change':34s} {'no memo [s]':>11s} {'memo [s]':>9s} {'ratio':>6s}  states new/found")
     for label, plain, memo_s, new, found in reruns():
         print(f"{label:34s} {plain:11.3f} {memo_s:9.3f} {plain / memo_s:6.1f}  {new:,}/{found:,}")
