@@ -12,6 +12,7 @@ from __future__ import annotations
 import datetime as dt
 import os
 import tempfile
+import threading
 import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
@@ -308,9 +309,12 @@ class Scenario(param.Parameterized):
 
     def load_inputs(self):
         """(metocean, bathymetry, RAO database), opened once per content (cached)."""
-        met = _open_cached(_keys(self.path(p) for p in self.metocean), "metocean")
-        bathy = _open_cached(_keys([self.path(self.bathymetry)]), "bathymetry")
-        rao = _open_cached(_keys([self.path(self.vessel)]), "vessel")
+        # one reader at a time: netCDF-C and HDF5 are not thread-safe, and the app reads in
+        # worker threads (runs of several sessions, the look-ahead) at once
+        with _READ_LOCK:
+            met = _open_cached(_keys(self.path(p) for p in self.metocean), "metocean")
+            bathy = _open_cached(_keys([self.path(self.bathymetry)]), "bathymetry")
+            rao = _open_cached(_keys([self.path(self.vessel)]), "vessel")
         return met, bathy, rao
 
     def make_engine(self, rao, *, progress=None):
@@ -688,6 +692,10 @@ def _expected(p, unit):
     if isinstance(p, param.CalendarDate):
         return "a date YYYY-MM-DD"
     return f"a {type(p).__name__.lower()}{u}"
+
+
+#: Serialises the reads of :meth:`Scenario.load_inputs` (see there).
+_READ_LOCK = threading.RLock()
 
 
 def _keys(paths):

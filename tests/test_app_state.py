@@ -456,11 +456,13 @@ def test_a_route_or_work_change_evaluates_only_the_states_it_changes(state):
     from owm_panel.app.state import _RUNS, WORK_STEP_H, compute
 
     _RUNS.clear()  # simulated here, not taken from another test's identical run
-    assert run(state), state.error
-    assert state.prefetch is not None
-    state.prefetch.result(timeout=120)
+    assert run(state), state.error  # the run ends with its look-ahead
     state.scenario.operation_hours = state.scenario.operation_hours - WORK_STEP_H
+    busy = []
+    watcher = state.param.watch(lambda e: busy.append(e.new), ["running"])
     assert run(state), state.error
+    state.param.unwatch(watcher)
+    assert busy == []  # every state held: shown at once, no worker thread, no progress bar
     out = state.last_run
     assert out.states_evaluated == 0 and out.states_found > 0
     assert "0 of" in state.status and "states new" in state.status

@@ -26,7 +26,6 @@ from __future__ import annotations
 import ast
 import asyncio
 import collections
-import concurrent.futures
 import contextlib
 import itertools
 import json
@@ -43,6 +42,7 @@ import numpy as np
 import pandas as pd
 import param
 import xarray as xr
+from xarray.backends.netCDF4_ import NETCDF4_PYTHON_LOCK as NETCDF4_LOCK
 
 from .. import compare, metocean, validation, windows
 from ..errors import DataFileError, OwmError, ScenarioError
@@ -217,7 +217,9 @@ def _file_kind(path: str, size: int, mtime_ns: int) -> str:
     try:
         import netCDF4
 
-        with netCDF4.Dataset(p) as nc:
+        # netCDF-C and HDF5 are not thread-safe: hold the locks xarray's netCDF4 backend holds
+        # for its own calls (runs of other sessions read in worker threads meanwhile)
+        with NETCDF4_LOCK, netCDF4.Dataset(p) as nc:
             names = set(nc.variables)
             schema = getattr(nc, "owm_panel_schema", "")
     except (OSError, RuntimeError):
@@ -476,6 +478,24 @@ _MEMOS: collections.OrderedDict = collections.OrderedDict()
 _MEMOS_LOCK = threading.Lock()
 
 
+class _NotHeld(Exception):
+    """A state the memo does not hold (see :class:`_HeldOnly`)."""
+
+
+class _HeldOnly:
+    """A :class:`~owm_panel.trips.StateMemo` that refuses to evaluate: a run through it
+    succeeds only when every state it needs is held."""
+
+    def __init__(self, memo: StateMemo):
+        self.memo = memo
+
+    def evaluate(self, points, compute):
+        def refuse(*states):
+            raise _NotHeld
+
+        return self.memo.evaluate(points, refuse)
+
+
 class _Tally:
     """A :class:`~owm_panel.trips.StateMemo` as one run sees it: counts the states that run
     evaluated and the ones it found (other sessions may use the memo meanwhile)."""
@@ -523,17 +543,6 @@ def prefetch_work_durations(scenario: Scenario, memo: StateMemo, *, step_h=WORK_
         except OwmError:
             continue
     return tally.evaluated
-
-
-#: One thread for every session's look-ahead: it never competes with more than one run.
-_PREFETCH = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="owm-prefetch")
-
-
-def _report_failure(future):
-    if not future.cancelled() and future.exception() is not None:
-        exc = future.exception()
-        logging.getLogger(__name__).error("look-ahead of work durations failed",
-                                          exc_info=(type(exc), exc, exc.__traceback__))
 
 
 def _run_notes(out: RunOutput, *, grid_kept: bool) -> str:
@@ -628,9 +637,6 @@ class PlanState(param.Parameterized):
         self.folder = DataFolder(SAMPLE_DIR if data_dir is None else data_dir)
         self._trip_key = None
         self._run: RunOutput | None = None
-        #: The background evaluation started after the last run (a concurrent future of the
-        #: number of states :func:`prefetch_work_durations` evaluated), or None.
-        self.prefetch = None
         self._grid_dirty = True
         self._rerun = False
         self._refresh_catalogue()
@@ -819,6 +825,10 @@ class PlanState(param.Parameterized):
         if self.running:
             self._rerun = True
             return False
+        held = self._run_held()
+        if held is not None:
+            await self._look_ahead(*held)
+            return True
         self.param.update(running=True, progress=0, error="")
         try:
             while True:
@@ -842,20 +852,60 @@ class PlanState(param.Parameterized):
                         self._grid_dirty = self._grid_dirty or reuse is None
                         return self._fail(exc)
                     _RUNS.put(snap, self.folder, out)
-                self._accept(out)
-                fresh = generation == self.generation
-                self.stale = not fresh
+                fresh = self._settle(snap, out, generation=generation,
+                                     grid_kept=reuse is not None)
                 if fresh and memo is not None:
-                    # the next step of the work-duration box then evaluates no state
-                    self.prefetch = _PREFETCH.submit(prefetch_work_durations, snap, memo)
-                    self.prefetch.add_done_callback(_report_failure)
-                n = out.trips.sizes["trip"]
-                self.status = f"{n} trips simulated in {out.seconds:.2f} s" + _run_notes(
-                    out, grid_kept=reuse is not None)
+                    await self._look_ahead(snap, memo)
                 if fresh or not (self._rerun or self.auto_run):
                     return fresh
         finally:
             self.param.update(running=False, progress=100 if not self.error else self.progress)
+
+    def _settle(self, snap, out, *, generation, grid_kept) -> bool:
+        """Show a run's results; returns whether they are those of the current inputs."""
+        self._accept(out)
+        fresh = generation == self.generation
+        self.stale = not fresh
+        n = out.trips.sizes["trip"]
+        self.status = f"{n} trips simulated in {out.seconds:.2f} s" + _run_notes(
+            out, grid_kept=grid_kept)
+        return fresh
+
+    async def _look_ahead(self, snap, memo):
+        """After the results are shown: evaluate the work durations one step of the box either
+        side (:func:`prefetch_work_durations`) in a worker thread, so that the next step finds
+        every state. Part of the run (the Run button stays disabled the ~0.1 s it takes), so
+        that no thread outlives it; a failure is logged, never shown as the run's."""
+        try:
+            await asyncio.to_thread(prefetch_work_durations, snap, memo)
+        except Exception:  # the results are shown already: a look-ahead only saves time later
+            logging.getLogger(__name__).exception("look-ahead of work durations failed")
+
+    def _run_held(self):
+        """Show the current plan at once, in this thread, when every state it needs is held
+        already (a step of the work-duration box after the look-ahead, departure hours, the
+        longest time at sea): no physics, hence no worker thread and no progress to show.
+        Returns ``(snapshot, memo)`` when it did; None (nothing changed) when a state needs
+        evaluating: :meth:`run` then works in a worker thread, and reports any error."""
+        if self._grid_dirty or self._run is None:
+            return None  # the window grid's transits are re-run: a worker's job
+        try:
+            self.folder.check_scenario(self.scenario, source=self.scenario.title)
+            snap = self.snapshot()
+        except OwmError:
+            return None
+        memo = state_memo(snap)
+        if memo is None or snap.speed_rule() is not None:
+            return None
+        generation = self.generation
+        try:
+            out = compute(snap, grid=self._run.grid, memo=_HeldOnly(memo))
+        except (_NotHeld, OwmError):
+            return None
+        _RUNS.put(snap, self.folder, out)
+        self.error = ""
+        self._settle(snap, out, generation=generation, grid_kept=True)
+        return snap, memo
 
     def run_cached(self) -> bool:
         """Take the current plan's results from the shared cache of runs, if a session already
