@@ -25,7 +25,6 @@ from app_fixtures import (  # noqa: F401  (fixtures)
     start_server,
     watch_offline,
 )
-from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from owm_panel import windows
 from owm_panel.app.state import DEFAULT_SCENARIO
@@ -217,7 +216,8 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
     x0, y0 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4]}, {lat[4]})")
     x1, y1 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4] - 0.04}, {lat[4] - 0.015})")
     points = column(page, "waypoints", "lon")
-    for attempt in range(2):
+    moved = False
+    for _ in range(2):
         page.mouse.move(x0, y0)
         page.mouse.down()
         for k in range(1, 11):
@@ -226,11 +226,15 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
         page.mouse.up()
         # Headless Chromium sometimes loses the first gesture on the map (the waypoints do not
         # move at all, in the page as drawn before this change too): drag once more then.
-        try:
-            wait_change(page, "owm.column(owm.waypoints(), 'lon')", points, timeout=5_000)
+        # Polled, not waited for: a Playwright error caught here would keep the sync API's
+        # greenlet frames alive past the browser's end (a crash when collected later).
+        deadline = time.monotonic() + 5.0
+        while not moved and time.monotonic() < deadline:
+            moved = column(page, "waypoints", "lon") != points
+            page.wait_for_timeout(50)
+        if moved:
             break
-        except PlaywrightTimeout:
-            assert attempt == 0, "two drags of the waypoint did not move it"
+    assert moved, "two drags of the waypoint did not move it"
     wait_change(page, "owm.column(owm.legs(), 'lon1')", legs)  # the route is redrawn
     # the re-run's results reach the page: the selected trip's "why" changes
     wait_change(page, "owm.text('.owm-why')", why)
