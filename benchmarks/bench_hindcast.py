@@ -73,7 +73,7 @@ def main(argv=None):
     res, t_cached, c_cached = clocked(lambda: sc.run(window_grid=False))
     e_cached = in_cached["s"]
     # the same run again: what a planner re-running the scenario pays (the first run of a
-    # process also pays the first touch of its memory, ~0.1-0.2 s of system time)
+    # process also pays the first touch of its memory, ~0.1 s of system time)
     warm = [clocked(lambda: sc.run(window_grid=False))[1:] for _ in range(2)]
     w_wall, w_cpu = min(t for t, _ in warm), min(c for _, c in warm)
     _, _, m_cached = timed(lambda: sc.run(window_grid=False))

@@ -91,13 +91,26 @@ def msi(acceleration, frequency_hz):
             f"msi: acceleration (min {np.nanmin(a)!r} m/s²) and frequency (min {np.nanmin(f)!r}"
             " Hz) must be ≥ 0"
         )
+    a, f = np.broadcast_arrays(a, f)
     with np.errstate(divide="ignore", invalid="ignore"):
-        lf = np.log10(f)
-        mu = 0.654 + 3.697 * lf + 2.320 * lf**2
-        z = (np.log10(a / GRAVITY) - mu) / 0.4
-        out = 100.0 * special.ndtr(z)
+        # the formula's operations in its order, in place (fewer temporaries, the same bits);
+        # ``out`` keeps 0-d inputs arrays
+        lf = np.log10(f, out=np.empty(f.shape))
+        mu = np.multiply(lf, 3.697, out=np.empty(f.shape))
+        mu += 0.654
+        lf *= lf
+        lf *= 2.320
+        mu += lf
+        z = np.divide(a, GRAVITY, out=lf)
+        np.log10(z, out=z)
+        z -= mu
+        z /= 0.4
+        out = special.ndtr(z, out=mu)
+        out *= 100.0
     calm = (a == 0) | (f == 0)
-    return np.where(calm & ~np.isnan(a + f), 0.0, out)
+    calm &= ~np.isnan(a + f)
+    np.copyto(out, 0.0, where=calm)
+    return out
 
 
 def _measure_factor(measure):
@@ -116,16 +129,24 @@ def acceleration_from_m4(m4, *, measure="mean_abs"):
     ``mean_abs``: 0.798·√m4; ``rms``: √m4; ``seed``: 0.798·2·√m4 (the seed's eq. 10, which
     reproduces the paper's thresholds).
     """
-    return _measure_factor(measure) * np.sqrt(np.clip(np.asarray(m4, dtype=float), 0.0, None))
+    m4 = np.asarray(m4, dtype=float)
+    out = np.clip(m4, 0.0, None, out=np.empty(m4.shape))  # in place from here on
+    np.sqrt(out, out=out)
+    out *= _measure_factor(measure)
+    return out
 
 
 def mean_encounter_frequency(m2, m4):
     r"""Mean encounter frequency :math:`f = \sqrt{m_4/m_2}/2\pi` (seed eq. 11); 0 when calm. [Hz]"""
-    m2 = np.asarray(m2, dtype=float)
-    m4 = np.asarray(m4, dtype=float)
+    m2, m4 = np.broadcast_arrays(np.asarray(m2, dtype=float), np.asarray(m4, dtype=float))
     with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.sqrt(np.clip(m4, 0.0, None) / m2) / (2.0 * np.pi)
-    return np.where(m2 > 0, f, np.where(np.isnan(m2), np.nan, 0.0))
+        f = np.clip(m4, 0.0, None, out=np.empty(m4.shape))  # in place from here on
+        f /= m2
+        np.sqrt(f, out=f)
+        f /= 2.0 * np.pi
+    np.copyto(f, 0.0, where=~(m2 > 0))
+    np.copyto(f, np.nan, where=np.isnan(m2))
+    return f
 
 
 def msi_from_moments(m2, m4, measure="mean_abs"):

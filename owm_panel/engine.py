@@ -98,11 +98,18 @@ class SeaStates:
         return self.hs.shape[0]
 
     def unknown(self):
-        """True where a state cannot be computed: NaN depth or speed, or NaN Tp/β where Hs > 0."""
-        out = np.isnan(self.speed) | np.isnan(self.depth)
-        for p in range(self.hs.shape[1]):  # partition by partition: long contiguous loops
-            hs = self.hs[:, p]
-            out |= np.isnan(hs) | ((hs > 0) & (np.isnan(self.tp[:, p]) | np.isnan(self.beta[:, p])))
+        """True where a state cannot be computed: NaN depth or speed, or NaN Tp/β where Hs > 0.
+
+        Computed once per object (the engine and the caller both ask): the same array is
+        returned every time, not to be modified."""
+        out = self.__dict__.get("_unknown")
+        if out is None:
+            out = np.isnan(self.speed) | np.isnan(self.depth)
+            for p in range(self.hs.shape[1]):  # partition by partition: long contiguous loops
+                hs = self.hs[:, p]
+                out |= np.isnan(hs) | ((hs > 0) & (np.isnan(self.tp[:, p])
+                                                   | np.isnan(self.beta[:, p])))
+            object.__setattr__(self, "_unknown", out)  # frozen: the cache is no field
         return out
 
     def take(self, sl):
@@ -526,7 +533,14 @@ class _TableAxis:
             self.last = nodes.size - 2  # highest lower node
             self.axis = grids.Axis(nodes)
 
-    def __call__(self, x):
+    def wrap(self, x):
+        """x − g₀ wrapped to [0°, 360°] as :meth:`__call__` of a periodic axis needs it (one
+        result serves every periodic axis with the same first node; see ``wrapped``)."""
+        return np.mod(np.asarray(x, dtype=float) - self.g[0], 360.0)
+
+    def __call__(self, x, *, wrapped=None):
+        """``wrapped``: :meth:`wrap` of ``x`` if already at hand (periodic axes only); it is
+        modified in place."""
         x = np.asarray(x, dtype=float)
         g = self.g
         has_nan = bool(np.isnan(np.add.reduce(x, axis=None)))  # one pass; mask only if needed
@@ -536,7 +550,7 @@ class _TableAxis:
             same = np.mod(x - g[0], 360.0) == 0 if self.periodic else x == g[0]
             return zero, np.where(nan, np.nan, 0.0), ~same & ~nan
         if self.periodic:
-            xw = np.mod(x - g[0], 360.0)
+            xw = self.wrap(x) if wrapped is None else wrapped
             clamped = np.zeros(x.shape, dtype=bool)
         else:
             clamped = (x < g[0]) | (x > g[-1])
@@ -746,14 +760,31 @@ class CachedEngine:
                     progress(done, steps)
         return partial, wf
 
+    #: States per chunk of :meth:`moments`: the chunk's temporaries (a few dozen float64 rows)
+    #: stay within a few MB, in cache and in memory the allocator keeps, rather than ~100 MB of
+    #: fresh pages for a whole hindcast at once.
+    CHUNK = 3 << 13
+
     def moments(self, states: SeaStates, *, progress=None):
         """Interpolated response moments per state (same layout as :meth:`DirectEngine.moments`)."""
-        t = self.tables
         n = len(states)
         unknown = states.unknown()
-        labels = t.moment_labels
-        acc = np.zeros((len(labels), n))  # moment-major: every update is a contiguous row
+        acc = np.zeros((len(self.tables.moment_labels), n))  # moment-major: contiguous rows
         clamped = np.zeros(n, dtype=bool)
+        for start in range(0, n, self.CHUNK):
+            sl = slice(start, min(n, start + self.CHUNK))
+            self._moments_into(states.take(sl), acc[:, sl], clamped[sl])
+            if progress is not None:
+                progress(sl.stop, n)
+        acc[:, unknown] = np.nan
+        # (n, n_moments) as a transposed view of the moment-major rows: no copy
+        return acc.T, clamped
+
+    def _moments_into(self, states: SeaStates, acc, clamped):
+        """Add the moments of ``states`` to ``acc`` (n_moments, n) and flag ``clamped`` (n,)."""
+        t = self.tables
+        n = len(states)
+        labels = t.moment_labels
         nch = len(t.channels)
         m0_rows = [labels.index(f"{ch}.m0") for ch in t.channels]
         speed = np.maximum(states.speed, 0.0)
@@ -768,6 +799,8 @@ class CachedEngine:
         clamped |= (on_depth[0][2] | on_speed[0][2]) & wet
         rows = [(k, r) for k, tab in enumerate(self._partial_tables) for r in range(tab.shape[1])]
         tp_calm = float(self.tp[0])
+        same_wrap = ax["heading"].g[0] == ax["wf_heading"].g[0] and min(
+            ax["heading"].g.size, ax["wf_heading"].g.size) > 1
         for p in range(states.hs.shape[1]):
             hs = np.nan_to_num(states.hs[:, p])
             calm = ~(hs > 0)
@@ -790,12 +823,20 @@ class CachedEngine:
             h2 = hs[live] ** 2
             on_tp = ax["tp"](np.log(tp))
             clamped[live] |= on_tp[2]
-            values = _quadrilinear(self._partial_padded, [*ds[0], ax["heading"](beta), on_tp],
+            # both heading axes start at the same node: β is wrapped once (np.mod is slow)
+            wrapped = ax["heading"].wrap(beta) if same_wrap else None
+            on_heading = ax["heading"](beta, wrapped=None if wrapped is None else wrapped.copy())
+            values = _quadrilinear(self._partial_padded, [*ds[0], on_heading, on_tp],
                                    tables=self._partial_tables)  # fmt: skip
+            del on_heading
             part = [values[k][r] for k, r in rows]
-            wfm = _quadrilinear(self._wf_padded, [*ds[1], ax["wf_heading"](beta), on_tp])
+            wfm = _quadrilinear(self._wf_padded,
+                                [*ds[1], ax["wf_heading"](beta, wrapped=wrapped), on_tp])
+            del wrapped
+            # one float64 scratch row for the products (fewer fresh arrays: page faults)
+            tmp = np.empty(h2.shape)
             for c, row in enumerate(m0_rows):
-                acc[row, live] += h2 * part[c]
+                acc[row, live] += np.multiply(h2, part[c], out=tmp)
             x = speed[live] * np.cos(np.deg2rad(beta))
             for q, ch in enumerate(t.msi_channels):
                 c0 = labels.index(f"{ch}.m0")
@@ -803,7 +844,7 @@ class CachedEngine:
                 # in float64: the alternating Doppler polynomial cancels
                 pp = part[nch + 8 * q : nch + 8 * (q + 1)]
 
-                def horner(coefficients, pp=pp, x=x):
+                def horner(coefficients, pp=pp, x=x, term=tmp):
                     """Σ c_j·(−x)^j·pp[j] by Horner's rule, in float64, in place."""
                     (j, c), *rest = coefficients
                     acc_ = pp[j].astype(np.float64)
@@ -811,7 +852,7 @@ class CachedEngine:
                         acc_ *= c
                     for j, c in rest:
                         acc_ *= x
-                        term = pp[j].astype(np.float64)
+                        np.copyto(term, pp[j])  # to float64 first, then scaled
                         if c != 1:
                             term *= c
                         np.subtract(term, acc_, out=acc_)
@@ -826,11 +867,6 @@ class CachedEngine:
                 acc[c0 + 2, live] += m4
                 m4 *= wfm[q]
                 acc[c0 + 3, live] += m4
-            if progress is not None:
-                progress(p + 1, states.hs.shape[1])
-        acc[:, unknown] = np.nan
-        # (n, n_moments) as a transposed view of the moment-major rows: no copy
-        return acc.T, clamped
 
 
 ENGINES = {"direct": DirectEngine, "cached": CachedEngine}
@@ -873,10 +909,11 @@ def motion_summary(tables: ResponseTables, moments, *, measure="mean_abs", msi_c
         "msi": comfort.msi(acceleration, frequency),
         "frequency_msi": frequency,
         "acceleration_msi": acceleration,
-        "weighted_rms": np.sqrt(np.clip(moments[:, col[f"{msi_channel}.m4w"]], 0.0, None)),
+        "weighted_rms": np.clip(moments[:, col[f"{msi_channel}.m4w"]], 0.0, None),
     }
+    np.sqrt(out["weighted_rms"], out=out["weighted_rms"])
     out["msi_out_of_range"] = ~comfort.msi_in_fit_range(out["frequency_msi"]) & ~np.isnan(m2)
     for ch in tables.channels:
         sig = response.significant_amplitude(moments[:, col[f"{ch}.m0"]])
-        out[ch] = np.rad2deg(sig) if ch in ("roll", "pitch", "yaw") else sig
+        out[ch] = np.rad2deg(sig, out=sig) if ch in ("roll", "pitch", "yaw") else sig
     return out

@@ -271,32 +271,92 @@ def evaluate_agents(met, bathymetry, eng, departures, timeline: Timeline, *,
     """
     dep = np.asarray(departures, dtype="datetime64[ns]")
     n_trip, n_step = dep.size, timeline.n_step
-    tau_ns = (timeline.tau * 1e9).round().astype("timedelta64[ns]")
-    times = (dep[:, None] + tau_ns).ravel()
+    tau_ns = (timeline.tau * 1e9).round().astype("timedelta64[ns]")  # (n_row, n_step)
     rows = np.stack([getattr(timeline, f) for f in ("lon", "lat", "course", "speed")])
-    kin = [np.broadcast_to(r, (n_trip, n_step)).ravel() for r in rows]
     # Agents at the same place with the same course and speed at the same time (the vessels
     # waiting at the site, whose operation windows overlap by hours) share one state: each
     # distinct (time, kinematics) is evaluated once. Exact, not an approximation.
-    _, place = np.unique(rows.reshape(4, -1), axis=1, return_inverse=True)
-    place = np.broadcast_to(place.reshape(timeline.tau.shape), (n_trip, n_step)).ravel()
-    key = times.astype(np.int64) * (int(place.max()) + 1) + place
-    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    def compute(*points):
-        return _evaluate_points(met, bathymetry, eng, *points, measure=measure,
-                                msi_channel=msi_channel, spreading=spreading, progress=progress)
+    kinds, place = np.unique(rows.reshape(4, -1), axis=1, return_inverse=True)
+    place = place.reshape(timeline.tau.shape)
+    first, inverse = _distinct_states(dep, tau_ns, place)
+    # the distinct states' kinematics from the timeline's rows: the (trip, step) arrays of
+    # time, position, course and speed are never formed
+    trip, step = np.divmod(first, n_step)
+    row = trip if timeline.tau.shape[0] > 1 else 0
+    points = (dep[trip] + tau_ns[row, step], *(r[row, step] for r in rows))
 
-    points = (times[first], *(k[first] for k in kin))
-    res = compute(*points) if memo is None else memo.evaluate(points, compute)
-    inverse = inverse.ravel()
-    return {k: np.take(v, inverse, axis=-1).reshape(*v.shape[:-1], n_trip, n_step)
-            for k, v in res.items()}
+    def compute(*points, at=None, course_trig=None):
+        return _evaluate_points(met, bathymetry, eng, *points, at=at, course_trig=course_trig,
+                                measure=measure, msi_channel=msi_channel, spreading=spreading,
+                                progress=progress)
+
+    if memo is None:
+        # the few distinct positions and courses (a few hundred along a route): the
+        # metocean's spatial weights, the depth and sin, cos of the course are found once each
+        spots, spot = np.unique(kinds[:2], axis=1, return_inverse=True)
+        kind = place[row, step]
+        psi = np.deg2rad(kinds[2])
+        res = compute(*points, at=(*spots, spot.ravel()[kind]),
+                      course_trig=(np.sin(psi).take(kind), np.cos(psi).take(kind)))
+    else:
+        res = memo.evaluate(points, compute)
+    out = {}
+    for k in list(res):
+        v = res.pop(k)  # freed as soon as it is spread: the next output may reuse its memory
+        out[k] = np.take(v, inverse, axis=-1).reshape(*v.shape[:-1], n_trip, n_step)
+    return out
+
+
+def _distinct_states(dep, tau_ns, place):
+    """The distinct (time, place) states of agents departing at ``dep`` along a timeline.
+
+    Parameters
+    ----------
+    dep : numpy.ndarray of datetime64[ns], shape (n_trip,)
+        Departures.
+    tau_ns : numpy.ndarray of timedelta64[ns], shape (n_row, n_step)
+        Time since departure; one shared row or one per agent.
+    place : numpy.ndarray of int, shape (n_row, n_step)
+        Index of the distinct (position, course, speed) of every step.
+
+    Returns
+    -------
+    first : numpy.ndarray of intp, shape (n_state,)
+        Flat (trip, step) index of the first occurrence of every distinct state, in the order
+        of (time, place).
+    inverse : numpy.ndarray of intp, shape (n_trip · n_step,)
+        Distinct state of every (trip, step).
+    """
+    n_place = int(place.max()) + 1
+    # one (trip, step) array: times as int64 ns from the earliest, turned in place into the
+    # key time · n_place + place
+    key = dep.astype(np.int64)[:, None] + tau_ns.astype(np.int64)
+    if key.size == 0:
+        return np.empty(0, np.intp), np.empty(0, np.intp)
+    key -= key.min()
+    if key.max() > (np.iinfo(np.int64).max - n_place) // n_place:
+        # a span of times too long for the combined key (≈ 20 months with 176 places):
+        # number the distinct times first (exact, a sort more)
+        _, codes = np.unique(key, return_inverse=True)
+        key = codes.reshape(key.shape).astype(np.int64)
+    key *= n_place
+    key += place
+    _, first, inverse = np.unique(key.ravel(), return_index=True, return_inverse=True)
+    return first, inverse.ravel()
 
 
 def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, measure,
-                     msi_channel, spreading, progress):
-    """:func:`evaluate_agents` on flat arrays of distinct points."""
-    got = metocean.sample(met, times, lon, lat, bathymetry=bathymetry)
+                     msi_channel, spreading, progress, at=None, course_trig=None):
+    """:func:`evaluate_agents` on flat arrays of distinct points; ``at`` = (lon, lat, index):
+    the points' distinct positions [°E, °N] and the position of each point, optional;
+    ``course_trig``: see :func:`_respond`."""
+    if at is None:
+        got = metocean.sample(met, times, lon, lat, bathymetry=bathymetry)
+    else:
+        # the slab and the coverage checks from the points themselves, as metocean.sample
+        t_ns = np.asarray(times, dtype="datetime64[ns]").view(np.int64)
+        sampler = metocean.Sampler(met, bathymetry=bathymetry, window=(t_ns, lon, lat))
+        got = sampler(times, at[0], at[1], at=at[2])
     dry = np.nan_to_num(got["depth"], nan=1.0) <= 0
     if dry.any():
         i = int(np.argmax(dry)) % lon.size
@@ -306,22 +366,27 @@ def _evaluate_points(met, bathymetry, eng, times, lon, lat, course, sog, *, meas
             "land or a drying flat at low water"
         )
     return _respond(got, eng, course, sog, measure=measure, msi_channel=msi_channel,
-                    spreading=spreading, progress=progress)
+                    spreading=spreading, progress=progress, course_trig=course_trig)
 
 
-def _respond(got, eng, course, sog, *, measure, msi_channel, spreading, progress=None):
+def _respond(got, eng, course, sog, *, measure, msi_channel, spreading, progress=None,
+             course_trig=None):
     """Responses of sampled metocean states for a vessel on ``course`` at ``sog``.
 
     ``got`` holds arrays (…, n) from :func:`owm_panel.metocean.sample`; ``course`` and ``sog``
-    broadcast against them (an extra leading axis of candidate speeds is allowed).
+    broadcast against them (an extra leading axis of candidate speeds is allowed);
+    ``course_trig`` = (sin ψ, cos ψ) of ``course`` [°] when at hand, broadcasting as it does.
     """
     shape = np.broadcast_shapes(got["hs_sea"].shape, np.shape(sog), np.shape(course))
     got = {k: np.broadcast_to(v, shape) for k, v in got.items()}
     course = np.broadcast_to(course, shape)
-    psi = np.deg2rad(course)
+    if course_trig is None:
+        psi = np.deg2rad(course)
+        course_trig = np.sin(psi), np.cos(psi)
+    sin_psi, cos_psi = course_trig
     cur = np.deg2rad(got["current_dir"])
     # current (going-to) projected on the course, so U = SOG − current·ê_course
-    along = got["current_speed"] * (np.sin(cur) * np.sin(psi) + np.cos(cur) * np.cos(psi))
+    along = got["current_speed"] * (np.sin(cur) * sin_psi + np.cos(cur) * cos_psi)
     stw = np.broadcast_to(sog - along, shape)
     beta = np.stack(
         [spectra.relative_heading(course, got["dir_sea"]),
@@ -350,24 +415,63 @@ def _respond(got, eng, course, sog, *, measure, msi_channel, spreading, progress
     return out
 
 
+def _shared_rows(a):
+    """The smallest array that broadcasts back to ``a``: every axis that ``a`` only repeats
+    (stride 0, as a broadcast timeline row has along the trips) cut to length 1. No copy."""
+    a = np.asarray(a)
+    return a[tuple(slice(0, 1) if n > 1 and st == 0 else slice(None)
+                   for n, st in zip(a.shape, a.strides, strict=True))]
+
+
 def _dose(weighted_rms, phase, tau):
     """MSDV accumulated from the start of each transit phase; NaN during the operation and,
-    within a transit, from its first unknown state on (a dose with a gap is not known)."""
-    phase = np.broadcast_to(phase, weighted_rms.shape)
-    tau = np.broadcast_to(tau, weighted_rms.shape)
+    within a transit, from its first unknown state on (a dose with a gap is not known).
+
+    Parameters
+    ----------
+    weighted_rms : numpy.ndarray (…, n_trip, n_step)
+        W_f-weighted rms vertical acceleration per step. [m s⁻²]
+    phase, tau : numpy.ndarray
+        :data:`PHASES` code and time since departure [s] (no NaN), broadcasting against
+        ``weighted_rms``: one shared timeline row or one row per trip.
+
+    Returns
+    -------
+    numpy.ndarray (…, n_trip, n_step)
+        The dose [m s⁻¹·⁵].
+    """
+    # the phase bookkeeping on the timeline's own rows (one row for a shared timeline): only
+    # the dose itself is a (…, trip, step) array, made once and updated in place
+    phase, tau = np.broadcast_arrays(_shared_rows(phase), _shared_rows(tau))
     dt = np.diff(tau, axis=-1, prepend=tau[..., :1])
     transit = (phase == 0) | (phase == 2)
-    missing = np.isnan(weighted_rms) & transit
-    cum = np.cumsum(np.where(transit, np.nan_to_num(weighted_rms) ** 2 * dt, 0.0), axis=-1)
-    gaps = np.cumsum(missing, axis=-1)
     steps = np.arange(phase.shape[-1])
     change = np.diff(phase, axis=-1, prepend=-9) != 0
     start = np.maximum.accumulate(np.where(change, steps, 0), axis=-1)
     before = start - 1  # the last step of the previous phase
-    base = np.where(before >= 0, np.take_along_axis(cum, np.maximum(before, 0), axis=-1), 0.0)
-    gap_base = np.where(before >= 0, np.take_along_axis(gaps, np.maximum(before, 0), axis=-1), 0)
-    dose = np.sqrt(np.clip(cum - base, 0.0, None))
-    return np.where(transit & (gaps == gap_base), dose, np.nan)
+    head = (1,) * (weighted_rms.ndim - phase.ndim)
+    at = np.maximum(before, 0).reshape(head + before.shape)
+    cum = np.nan_to_num(weighted_rms)
+    np.square(cum, out=cum)
+    cum *= dt
+    np.copyto(cum, 0.0, where=~transit)
+    np.cumsum(cum, axis=-1, out=cum)
+    dose = np.take_along_axis(cum, at, axis=-1)
+    np.copyto(dose, 0.0, where=before < 0)
+    np.subtract(cum, dose, out=dose)
+    del cum
+    np.clip(dose, 0.0, None, out=dose)
+    np.sqrt(dose, out=dose)
+    known = transit
+    missing = np.isnan(weighted_rms)
+    missing &= transit
+    if missing.any():  # rare (no data): a step counts while no state of its phase is missing
+        gaps = np.cumsum(missing, axis=-1, dtype=np.int32)
+        gap_base = np.take_along_axis(gaps, at, axis=-1)
+        np.copyto(gap_base, 0, where=before < 0)
+        known = transit & (gaps == gap_base)
+    np.copyto(dose, np.nan, where=~known)
+    return dose
 
 
 def simulate_trips(met, bathymetry, eng, *, route_out: Route, route_in: Route, departures,
@@ -461,14 +565,17 @@ def _trips_dataset(dep, kin, res, landing, attrs):
     lead = res["bow"].shape[:-2]
     ldims = ("member",) * len(lead)
     shape = (dep.size, n_step)
-    tau = np.broadcast_to(kin["tau"], shape)
-    phase = np.broadcast_to(kin["phase"], shape).astype(np.int8)
-    tau_ns = np.where(phase >= 0, np.nan_to_num(tau) * 1e9, 0).round().astype("timedelta64[ns]")
-    time = np.where(phase >= 0, dep[:, None] + tau_ns, np.datetime64("NaT", "ns"))
+    # times from the timeline's own rows (one for a shared timeline), one (trip, step) array
+    tau = np.nan_to_num(_shared_rows(kin["tau"]))
+    phase = _shared_rows(kin["phase"])
+    tau_ns = np.where(phase >= 0, tau * 1e9, 0).round().astype("timedelta64[ns]")
+    time = dep[:, None] + tau_ns
+    if (phase < 0).any():
+        np.copyto(time, np.datetime64("NaT", "ns"), where=np.broadcast_to(phase < 0, shape))
     course = kin["course"]
     data = {
         "time": (dims, time),
-        "phase": (dims, phase),
+        "phase": (dims, np.broadcast_to(phase, shape).astype(np.int8)),
         "lon": (dims, np.broadcast_to(kin["lon"], shape)),
         "lat": (dims, np.broadcast_to(kin["lat"], shape)),
         "course": (ldims + dims if np.ndim(course) > 2 else dims, np.broadcast_to(
@@ -485,7 +592,7 @@ def _trips_dataset(dep, kin, res, landing, attrs):
     for ch in ("heave", "roll", "pitch"):
         if ch in res:
             data[ch] = (ldims + dims, res[ch])
-    data["msdv"] = (ldims + dims, _dose(res["weighted_rms"], phase, np.nan_to_num(tau)))
+    data["msdv"] = (ldims + dims, _dose(res["weighted_rms"], phase, tau))
     ds = xr.Dataset(
         data,
         coords={"departure": ("trip", dep), "trip": np.arange(dep.size),

@@ -292,7 +292,9 @@ def phase_maxima(trips: xr.Dataset) -> xr.Dataset:
         # limit is always one, which is what makes apply_criteria independent of the steps.
         is_record = good.copy()
         is_record[:, 1:] &= known[:, 1:] > running[:, :-1]
-        record_trip, record_step = np.nonzero(is_record)
+        # flat indices and a division: the same (trip, step) pairs in the same order, cheaper
+        # than the 2-D np.nonzero
+        record_trip, record_step = np.divmod(np.flatnonzero(is_record), max(hi - lo, 1))
         records.append((code, record_trip, record_step + lo))
         last = running[:, -1] if hi > lo else np.full(n_trip, np.nan)
         maxima[code] = np.where(unknown, np.nan, last)
@@ -480,7 +482,9 @@ def evaluate_trips(trips: xr.Dataset, criteria: Criteria | None = None) -> xr.Da
     :func:`phase_maxima` result when the limits change repeatedly.
     """
     evaluated = apply_criteria(phase_maxima(trips), criteria)
-    out = trips.assign({name: evaluated[name] for name in evaluated.data_vars
+    # variables, not DataArrays: they are on the trips' own ``trip`` index, so xarray's
+    # alignment (a third of this function's cost) has nothing to do
+    out = trips.assign({name: evaluated.variables[name] for name in evaluated.data_vars
                         if name != "departure"})
     out.attrs.update({k: v for k, v in evaluated.attrs.items()
                       if k not in ("owm_panel_schema", "owm_panel_version")})

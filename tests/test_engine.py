@@ -224,3 +224,18 @@ def test_table_axis_matches_linear_weights(periodic):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(g).max()))
         np.testing.assert_array_equal(clamped, want_clamped)
         assert np.isnan(w1[~ok]).all() and (w1[ok] >= 0).all() and (w1[ok] <= 1).all()
+
+
+def test_cached_moments_do_not_depend_on_the_chunking(cached, monkeypatch):
+    """The cached engine works through the states in chunks (bounded temporaries): any chunk
+    size gives the same bits, including chunks where a partition is mostly calm."""
+    s = states(5000, seed=3)
+    hs = s.hs.copy()
+    hs[1000:2500, 1] = 0.0  # a chunk with the swell mostly calm: its subset path
+    s = engine.SeaStates(hs, s.tp, s.beta, s.speed, s.depth)
+    want, want_clamped = cached.moments(s)
+    for chunk in (1, 777, 4096):
+        monkeypatch.setattr(engine.CachedEngine, "CHUNK", chunk)
+        got, clamped = cached.moments(s)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(clamped, want_clamped)

@@ -296,3 +296,82 @@ def test_state_memo_keys_states_by_their_bits_and_stays_bounded():
     big = np.arange(11) * np.timedelta64(1, "s") + t[0]
     memo.evaluate((big, np.zeros(11), np.zeros(11), np.zeros(11), np.zeros(11)), compute)
     assert len(memo) == 0  # larger than the memo: not held
+
+
+def test_distinct_positions_and_memo_give_the_same_bits(direct):
+    """The states of a plan are sampled with their spatial weights once per position (no
+    memo) or point by point (through a StateMemo): the same bits, and so are per-agent rows."""
+    from owm_panel import metocean
+    from owm_panel.trips import StateMemo, Timeline, evaluate_agents
+
+    time = pd.date_range("2018-11-18", "2018-11-23", freq="1h")
+    lat, lon = np.arange(55.30, 55.81, 0.05), np.arange(7.40, 8.71, 0.1)
+    rng = np.random.default_rng(2)
+    shape = (time.size, lat.size, lon.size)
+    val = dict(hs_sea=rng.uniform(0.2, 2.0, shape), tp_sea=rng.uniform(3, 7, shape),
+               dir_sea=rng.uniform(0, 360, shape), hs_swell=rng.uniform(0, 1, shape),
+               tp_swell=rng.uniform(8, 14, shape), dir_swell=rng.uniform(0, 360, shape),
+               wind_speed=rng.uniform(2, 12, shape), wind_dir=rng.uniform(0, 360, shape),
+               water_level=rng.uniform(-1, 1, shape), current_speed=rng.uniform(0, 1, shape),
+               current_dir=rng.uniform(0, 360, shape))
+    met = xr.Dataset({k: (("time", "latitude", "longitude"), v) for k, v in val.items()},
+                     coords={"time": time, "latitude": lat, "longitude": lon})
+    met.attrs["owm_panel_schema"] = "metocean/1"
+    route = Route.from_points([(*PORT, 8.0), (8.30, 55.46, 21.0), (*SITE, 0.0)], name="t")
+    tl = trip_timeline(route, route.reversed(speeds_kn=21.0), operation_s=2 * 3600.0,
+                       time_step_s=300.0, site_heading=0.0)
+    dep = np.array(["2018-11-19T07:00", "2018-11-19T08:00", "2018-11-19T09:30"],
+                   dtype="datetime64[ns]")
+    bathy = flat_bathymetry()
+    plain = evaluate_agents(met, bathy, direct, dep, tl)
+    memo = evaluate_agents(met, bathy, direct, dep, tl, memo=StateMemo())
+    rows = Timeline(*(np.repeat(getattr(tl, f), dep.size, axis=0)
+                      for f in ("tau", "lon", "lat", "course", "speed", "phase")))
+    per_agent = evaluate_agents(met, bathy, direct, dep, rows)
+    for k in plain:
+        np.testing.assert_array_equal(plain[k], memo[k], err_msg=k)
+        np.testing.assert_array_equal(plain[k], per_agent[k], err_msg=k)
+    # the sampler with positions: the same values; a position outside names the point
+    pts = (np.array(["2018-11-19T07:10", "2018-11-19T07:20", "2018-11-19T07:30"],
+                    dtype="datetime64[ns]"), np.array([8.0, 7.9, 8.0]), np.array([55.5] * 3))
+    s = metocean.Sampler(met, bathymetry=bathy)
+    want = s(*pts)
+    got = s(pts[0], np.array([8.0, 7.9]), np.array([55.5, 55.5]), at=[0, 1, 0])
+    for k in want:
+        np.testing.assert_array_equal(got[k], want[k], err_msg=k)
+    with pytest.raises(CoverageError, match="point 1 "):
+        s(pts[0], np.array([8.0, 9.9]), np.array([55.5, 55.5]), at=[0, 1, 0])
+
+
+def test_dose_from_shared_rows_equals_the_full_arrays():
+    """The MSDV bookkeeping on a shared timeline row equals the one on full (trip, step)
+    arrays, with and without missing states, for ensembles too."""
+    from owm_panel.trips import _dose
+
+    rng = np.random.default_rng(4)
+    phase = np.repeat(np.array([0, 0, 0, 1, 1, 2, 2, 2, 2, -1], np.int8), 3)[None]
+    tau = np.cumsum(rng.uniform(30, 90, phase.shape), axis=1)
+    for lead in ((), (3,)):
+        wr = rng.uniform(0, 1, (*lead, 4, phase.shape[1]))
+        for holes in (False, True):
+            if holes:
+                wr[..., 1, 4] = wr[..., 2, 17] = np.nan
+            full = _dose(wr, np.repeat(phase, 4, axis=0), np.repeat(tau, 4, axis=0))
+            shared = _dose(wr, phase, np.broadcast_to(tau, (4, tau.shape[1])))
+            np.testing.assert_array_equal(shared, full)
+            assert np.isnan(full[..., phase[0] == 1]).all()
+            if holes:
+                assert np.isnan(full[..., 1, 4:9]).all() and np.isnan(full[..., 2, 17:27]).all()
+
+
+def test_distinct_states_survive_a_long_span_of_times():
+    """The (time, place) key falls back to numbered times when the span would overflow it."""
+    from owm_panel.trips import _distinct_states
+
+    dep = np.array(["2000-01-01", "2030-01-01", "2000-01-01"], dtype="datetime64[ns]")
+    tau = (np.array([[0.0, 60.0, 120.0]]) * 1e9).astype("timedelta64[ns]")
+    place = np.array([[0, 300, 0]])
+    first, inverse = _distinct_states(dep, tau, place)
+    assert first.size == 6  # trips 0 and 2 share every state
+    np.testing.assert_array_equal(inverse.reshape(3, 3)[0], inverse.reshape(3, 3)[2])
+    assert np.unique(inverse.reshape(3, 3)[:2]).size == 6
