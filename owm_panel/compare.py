@@ -26,7 +26,6 @@ states are counted apart (``n_unknown``), never as feasible.
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import xarray as xr
 
 from .errors import InputError
@@ -191,38 +190,54 @@ def calibrate(maxima, *, msi_limits=MSI_LIMITS, bow_limits=BOW_LIMITS):
     m_out = maxima["msi_max_sail_out"].values[known]
     m_op = maxima["bow_heave_max_operation"].values[known]
     shape = (msi_limits.size, bow_limits.size)
-    res = {k: np.full(shape, np.nan) for k in (
+    names = (
         "hs_sail_out_limit", "hs_site_limit", "calibration_miss", "hs_sail_out_min",
         "hs_sail_out_max", "hs_site_min", "hs_site_max", "n_candidates", "true_positive",
         "true_negative", "false_positive", "false_negative", "success_rate_motion",
-        "success_rate_hs")}
+        "success_rate_hs")
     # tie-breaks folded into one exact integer key: FP + FN, then the count miss, then i + j
     index_sum = np.add.outer(np.arange(a.size), np.arange(b.size)).astype(float)
     scale = float(a.size + b.size + 1)
-    for p, ml in enumerate(msi_limits):
-        for q, bl in enumerate(bow_limits):
-            go = (m_out <= ml) & (m_op <= bl)
-            c = int(go.sum())
-            miss = np.abs(total - c)
-            cand = miss <= max(1.0, miss.min())
-            tp = _cumulative(ia[go], ib[go], a.size, b.size)
-            disagreement = (total - tp) + (c - tp)  # FP + FN
-            key = (disagreement * (n + 2) + miss) * scale + index_sum
-            i, j = np.unravel_index(np.argmin(np.where(cand, key, np.inf)), total.shape)
-            ci, cj = np.nonzero(cand)
-            tpv = tp[i, j]
-            res["hs_sail_out_limit"][p, q] = a[i]
-            res["hs_site_limit"][p, q] = b[j]
-            res["calibration_miss"][p, q] = total[i, j] - c
-            res["hs_sail_out_min"][p, q], res["hs_sail_out_max"][p, q] = a[ci].min(), a[ci].max()
-            res["hs_site_min"][p, q], res["hs_site_max"][p, q] = b[cj].min(), b[cj].max()
-            res["n_candidates"][p, q] = ci.size
-            res["true_positive"][p, q] = tpv / n
-            res["false_positive"][p, q] = (total[i, j] - tpv) / n
-            res["false_negative"][p, q] = (c - tpv) / n
-            res["true_negative"][p, q] = (n - total[i, j] - c + tpv) / n
-            res["success_rate_motion"][p, q] = c / n
-            res["success_rate_hs"][p, q] = total[i, j] / n
+    # Every motion pair at once, in blocks of pairs that keep the (pair, i, j) arrays near
+    # 4 M values: the forecast's 81 pairs are one block (a Python loop over them cost 14 ms
+    # of a 35-trip plan); a hindcast's grid of ~10⁶ Hs pairs takes a few pairs per block.
+    go_all = ((m_out[None, None, :] <= msi_limits[:, None, None])
+              & (m_op[None, None, :] <= bow_limits[None, :, None])).reshape(-1, n)  # fmt: skip
+    cells = a.size * b.size
+    block = max(1, (1 << 22) // cells)
+    flat = ia * b.size + ib  # each trip's (i, j) cell
+    out = {k: np.empty(go_all.shape[0]) for k in names}
+    for lo in range(0, go_all.shape[0], block):
+        go = go_all[lo:lo + block]
+        k = go.shape[0]
+        c = go.sum(axis=1).astype(float)[:, None, None]  # per pair
+        pair, trip = np.nonzero(go)
+        tp = np.bincount(pair * cells + flat[trip], minlength=k * cells).astype(float)
+        tp = tp.reshape(k, a.size, b.size).cumsum(axis=1).cumsum(axis=2)
+        miss = np.abs(total - c)
+        cand = miss <= np.maximum(1.0, miss.min(axis=(1, 2), keepdims=True))
+        disagreement = (total - tp) + (c - tp)  # FP + FN
+        key = (disagreement * (n + 2) + miss) * scale + index_sum
+        best = np.argmin(np.where(cand, key, np.inf).reshape(k, -1), axis=1)
+        i, j = np.unravel_index(best, total.shape)
+        rows = np.arange(k)
+        tpv, tot, cv = tp[rows, i, j], total[i, j], c[:, 0, 0]
+        in_a, in_b = cand.any(axis=2), cand.any(axis=1)  # candidates' rows and columns
+        sel = slice(lo, lo + k)
+        out["hs_sail_out_limit"][sel], out["hs_site_limit"][sel] = a[i], b[j]
+        out["calibration_miss"][sel] = tot - cv
+        out["hs_sail_out_min"][sel] = a[np.argmax(in_a, axis=1)]
+        out["hs_sail_out_max"][sel] = a[a.size - 1 - np.argmax(in_a[:, ::-1], axis=1)]
+        out["hs_site_min"][sel] = b[np.argmax(in_b, axis=1)]
+        out["hs_site_max"][sel] = b[b.size - 1 - np.argmax(in_b[:, ::-1], axis=1)]
+        out["n_candidates"][sel] = cand.sum(axis=(1, 2))
+        out["true_positive"][sel] = tpv / n
+        out["false_positive"][sel] = (tot - tpv) / n
+        out["false_negative"][sel] = (cv - tpv) / n
+        out["true_negative"][sel] = (n - tot - cv + tpv) / n
+        out["success_rate_motion"][sel] = cv / n
+        out["success_rate_hs"][sel] = tot / n
+    res = {name: v.reshape(shape) for name, v in out.items()}
     dims = ("msi_limit", "bow_heave_limit")
     ds = xr.Dataset({k: (dims, v) for k, v in res.items()},
                     coords={"msi_limit": msi_limits, "bow_heave_limit": bow_limits},
@@ -256,20 +271,22 @@ def confusion(motion_go, hs_go, known=None):
 def monthly_rates(maxima, *, msi_limit, bow_heave_limit, hs_sail_out_limit, hs_site_limit):
     """Monthly success rates of both planners (the seed's Figure 12), over known trips."""
     known = _known(maxima)
-    month = pd.DatetimeIndex(maxima["departure"].values).to_period("M")
     m = motion_decisions(maxima, msi_limit=msi_limit, bow_heave_limit=bow_heave_limit).values
     h = hs_decisions(maxima, hs_sail_out_limit=hs_sail_out_limit,
                      hs_site_limit=hs_site_limit).values  # fmt: skip
-    df = pd.DataFrame({"month": month.astype(str), "known": known, "motion": m & known,
-                       "hs": h & known, "unknown": ~known})
-    g = df.groupby("month", sort=True).sum()
-    months = g.index.values
-    n = np.maximum(g["known"].values, 1)
+    # counts per calendar month with bincount (a pandas groupby cost the app 5 ms a change)
+    month = maxima["departure"].values.astype("datetime64[M]")
+    months, which = np.unique(month, return_inverse=True)
+
+    def count(flags):
+        return np.bincount(which, weights=flags, minlength=months.size).astype(np.int64)
+
+    n_known, n_motion, n_hs = count(known), count(m & known), count(h & known)
+    n = np.maximum(n_known, 1)
     ds = xr.Dataset(
-        {"success_rate_motion": ("month", g["motion"].values / n),
-         "success_rate_hs": ("month", g["hs"].values / n),
-         "n_known": ("month", g["known"].values), "n_unknown": ("month", g["unknown"].values)},
-        coords={"month": months},
+        {"success_rate_motion": ("month", n_motion / n), "success_rate_hs": ("month", n_hs / n),
+         "n_known": ("month", n_known), "n_unknown": ("month", count(~known))},
+        coords={"month": np.datetime_as_string(months, unit="M").astype(object)},
         attrs={"msi_limit": msi_limit, "bow_heave_limit": bow_heave_limit,
                "hs_sail_out_limit": hs_sail_out_limit, "hs_site_limit": hs_site_limit},
     )

@@ -69,6 +69,7 @@ __all__ = [
     "READERS",
     "SCHEMA",
     "STANDARD_VARIABLES",
+    "UnopenableNetCDFError",
     "check_period",
     "check_route_in_grid",
     "check_route_over_water",
@@ -297,11 +298,14 @@ def _as_timedelta(value, what: str) -> pd.Timedelta:
 
 # Run in a child process: opens each NetCDF file given and reads every group's and variable's
 # metadata, printing "<index> ok" after each. netCDF-C 4.10 / HDF5 2.2 free a handle twice when
-# they close a file after failing to read a corrupt attribute, which kills the interpreter: the
-# child meets it instead (it then stops; the files after it are probed in a new child).
+# they close a file after failing to read a corrupt attribute, and a failed open of a corrupt
+# HDF5 file leaves their heap corrupt (the interpreter dies later, in a garbage collection):
+# the child meets both instead, and stops after either (the files after it are probed in a new
+# child). A file it could not open is never opened in the parent.
 _PROBE = """
 import os, sys
 import netCDF4
+print("ready", flush=True)
 def walk(group):
     for name in group.ncattrs():
         group.getncattr(name)
@@ -317,8 +321,8 @@ for k, path in enumerate(sys.argv[1:]):
     try:
         ds = netCDF4.Dataset(path)
     except Exception as exc:
-        print(k, "ok", flush=True)  # not NetCDF at all: the reader says so, nothing is open
-        continue
+        print(k, "open", first(exc), flush=True)
+        os._exit(3)  # the libraries' heap may be corrupt after a failed open
     try:
         walk(ds)
     except Exception as exc:
@@ -327,13 +331,26 @@ for k, path in enumerate(sys.argv[1:]):
     ds.close()
     print(k, "ok", flush=True)
 """
-#: Seconds a child may spend on one file's header before the file is declared unreadable.
-_PROBE_TIMEOUT = 120.0
-#: Probe results per file state (resolved path, size, mtime): None (intact) or the reason.
-_PROBED: dict[tuple, str | None] = {}
+#: Seconds a child may spend on one file's header before the file is declared unreadable (a
+#: header reads in milliseconds; a corrupt one can loop in netCDF-C forever).
+_PROBE_TIMEOUT = 10.0
+#: Seconds a child may take to start (import netCDF4) on a loaded machine.
+_PROBE_START_TIMEOUT = 120.0
+#: Probe results per file state (resolved path, size, mtime): None (intact) or (what, reason)
+#: with ``what`` "open" (the library cannot open it) or "bad" (a corrupt header or attribute).
+_PROBED: dict[tuple, tuple[str, str] | None] = {}
 
 
-def _probe_child(paths: list[str]) -> dict[int, str | None]:
+class UnopenableNetCDFError(DataFileError):
+    """The NetCDF library could not open a NetCDF-4 (HDF5) file in the probe's child process;
+    ``reason`` is its message. Readers re-raise it in their own words, without opening it."""
+
+    def __init__(self, message: str, *, reason: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+def _probe_child(paths: list[str]) -> dict[int, tuple[str, str] | None]:
     """Probe ``paths`` in one child process, until the first file that fails: the result of
     every file probed (by index); files after a failure are absent."""
     import queue
@@ -351,29 +368,35 @@ def _probe_child(paths: list[str]) -> dict[int, str | None]:
         lines.put(None)
 
     threading.Thread(target=pump, daemon=True).start()
-    out: dict[int, str | None] = {}
+    out: dict[int, tuple[str, str] | None] = {}
+    started = False
     try:
         while True:
             try:
-                line = lines.get(timeout=_PROBE_TIMEOUT)
+                line = lines.get(timeout=_PROBE_TIMEOUT if started else _PROBE_START_TIMEOUT)
             except queue.Empty:
                 proc.kill()
-                out[len(out)] = ("the NetCDF library did not finish reading its header in "
-                                 f"{_PROBE_TIMEOUT:.0f} s")
+                if started:
+                    out[len(out)] = ("bad", "the NetCDF library did not finish reading its "
+                                            f"header in {_PROBE_TIMEOUT:.0f} s")
                 return out
             if line is None:
                 break
+            if line == "ready\n":
+                started = True
+                continue
             index, status, *why = line.rstrip("\n").split(" ", 2)
-            out[int(index)] = (None if status == "ok"
-                               else f"a corrupt header or attribute: {why[0] if why else ''}")
+            why = why[0] if why else ""
+            out[int(index)] = (None if status == "ok" else ("open", why) if status == "open"
+                               else ("bad", f"a corrupt header or attribute: {why}"))
         code = proc.wait()
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
         proc.stdout.close()
-    if code != 3 and len(out) < len(paths):  # 3: the child named the bad file itself
-        out[len(out)] = f"the NetCDF library crashed reading it (exit {code})"
+    if started and code != 3 and len(out) < len(paths):  # 3: the child named the bad file
+        out[len(out)] = ("bad", f"the NetCDF library crashed reading it (exit {code})")
     return out
 
 
@@ -384,7 +407,8 @@ def _probe_all(keys: Sequence[tuple]) -> None:
     if len(_PROBED) + len(todo) > 4096:
         _PROBED.clear()  # bounded: file states of a long session
     while todo:
-        found = _probe_child([k[0] for k in todo]) or {0: "the NetCDF library crashed"}
+        found = _probe_child([k[0] for k in todo]) or {
+            0: ("bad", "the NetCDF probe did not start")}
         for i, why in found.items():
             _PROBED[todo[i]] = why
         todo = todo[len(found):]
@@ -428,19 +452,29 @@ def probe_netcdf(path, *, kind: str = "metocean") -> None:
     keys = [(Path(p), _probe_key(Path(p))) for p in many]
     _probe_all([k for _, k in keys if k is not None])
     for p, key in keys:
-        why = None if key is None else _PROBED.get(key)
-        if why is not None:
-            raise DataFileError(f"{kind} file '{p.name}': cannot be read as NetCDF ({why}); "
-                                "expected an intact NetCDF file")
+        found = None if key is None else _PROBED.get(key)
+        if found is None:
+            continue
+        what, why = found
+        message = f"{kind} file '{p.name}': cannot be read as NetCDF ({why}); expected an " + (
+            "intact NetCDF file" if what == "bad" else "a NetCDF file")
+        if what == "open":
+            raise UnopenableNetCDFError(message, reason=why)
+        raise DataFileError(message)
 
 
 def _open_netcdf(path, *, chunks=None, kind="metocean") -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise DataFileError(f"{kind} file '{path}': no such file")
-    probe_netcdf(path, kind=kind)
     try:
+        probe_netcdf(path, kind=kind)
         return xr.open_dataset(path, chunks=chunks)
+    except UnopenableNetCDFError as exc:
+        raise _fail(path, f"cannot be read as NetCDF ({exc.reason}); expected a NetCDF file",
+                    kind=kind) from None
+    except DataFileError:
+        raise
     except Exception as exc:  # netCDF4/HDF5 raise many types for a corrupt file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise _fail(path, f"cannot be read as NetCDF ({first}); expected a NetCDF file",
@@ -1941,6 +1975,24 @@ class Sampler:
             return values[t][r : r + len(where)]
         return np.stack([values[t][r] for t, r in where])
 
+    def _positions_inside(self, times, lon, lat) -> bool:
+        """:meth:`_check` for times and (distinct) positions of different lengths: False if
+        a point is outside a coverage (then checked again point by point, for the message)."""
+        if (self.gridded or self.bathymetry is not None) and (lon is None or lat is None):
+            self._check(times, lon, lat)  # raises the usual error
+        try:
+            _check_inside(self.label, self.coverage, times)
+            if self.gridded:
+                _check_inside(self.label, self.coverage, lon=lon, lat=lat)
+            if self._depth is not None:
+                _check_inside(self._depth.label, self._depth.coverage, lon=lon, lat=lat)
+            elif self.bathymetry is not None:
+                _check_inside(_label(self.bathymetry, "bathymetry"), coverage(self.bathymetry),
+                              lon=lon, lat=lat)
+        except CoverageError:
+            return False
+        return True
+
     def _check(self, times, lon, lat):
         if self.gridded and (lon is None or lat is None):
             raise InputError("sample: the metocean dataset is gridded; expected points_lon and "
@@ -1950,19 +2002,43 @@ class Sampler:
         _check_inside(self.label, self.coverage, times, lon if self.gridded else None,
                       lat if self.gridded else None)  # fmt: skip
 
-    def __call__(self, points_time, points_lon=None, points_lat=None) -> dict:
+    def __call__(self, points_time, points_lon=None, points_lat=None, *, at=None) -> dict:
+        """Sample at many points: arguments, results and errors as :func:`sample`.
+
+        Parameters
+        ----------
+        points_time, points_lon, points_lat :
+            As :func:`sample` [datetime64, °E, °N]; with ``at``, ``points_lon`` and
+            ``points_lat`` hold the distinct positions of the points instead.
+        at : array-like of int, optional
+            Position of each point, an index into ``points_lon`` and ``points_lat``. Vessels
+            on a route pass the same few hundred places again and again: the spatial weights
+            and the depth are then found once per position. Same results.
+        """
         times = _time_ns(points_time, "points_time")
         n = times.size
-        lon = None if points_lon is None else _float_points(points_lon, "points_lon", n)
-        lat = None if points_lat is None else _float_points(points_lat, "points_lat", n)
-        self._check(times, lon, lat)
+        if at is not None:
+            at = np.asarray(at, dtype=np.intp).ravel()
+            if at.size != n:
+                raise InputError(f"at: {at.size} positions; expected {n} (one per point)")
+            lon, lat = (None if v is None else _float_points(v, what, np.size(v))
+                        for v, what in ((points_lon, "points_lon"), (points_lat, "points_lat")))
+            if not self._positions_inside(times, lon, lat):
+                # the error names the first point outside, as without ``at``
+                return self(points_time, *(None if v is None else v[at] for v in (lon, lat)))
+        else:
+            lon = None if points_lon is None else _float_points(points_lon, "points_lon", n)
+            lat = None if points_lat is None else _float_points(points_lat, "points_lat", n)
+            self._check(times, lon, lat)
         names, member = self.names, self.member
         if n == 0:
             shape = (0,) if member is None else (member, 0)
             return {name: np.empty(shape) for name in names}
         index, weight = [], []
-        for axis, x in zip(self.axes, (times, lat, lon), strict=False):
+        for k, (axis, x) in enumerate(zip(self.axes, (times, lat, lon), strict=False)):
             i, w = axis.weights(x)
+            if k and at is not None:  # a spatial axis, per position: to the points
+                i, w = i.take(at), w.take(at)
             index.append(i)
             weight.append(w)
         values = grids.multilinear(self.tables, self.shape, index, weight,
@@ -1983,7 +2059,7 @@ class Sampler:
         if self.bathymetry is not None:
             still = (self._depth(lon, lat) if self._depth is not None
                      else still_water_depth(self.bathymetry, lon, lat))  # fmt: skip
-            out["depth"] = still + out["water_level"]
+            out["depth"] = (still if at is None else still.take(at)) + out["water_level"]
         # the layers are contiguous rows of the (layers × points) buffers: no copy
         return {name: np.ascontiguousarray(out[name][0] if member is None else out[name])
                 for name in names}  # fmt: skip

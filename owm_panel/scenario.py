@@ -321,9 +321,15 @@ class Scenario(param.Parameterized):
         channels = ("heave", "roll", "pitch", "bow") + (("seat",) if self.msi_point == "seat"
                                                           else ())  # fmt: skip
         tables = _tables(rao, channels, (self.msi_point,), float(self.gamma))
-        if self.engine == "direct":
-            return engine.DirectEngine(tables)
-        return engine.CachedEngine(tables, progress=progress)
+        key = (tables.key, self.engine, engine._cache_dir())  # its tables' folder too
+        eng = _ENGINES.get(key)
+        if eng is None:  # engines hold no state between calls: one per content is shared
+            eng = (engine.DirectEngine(tables) if self.engine == "direct"
+                   else engine.CachedEngine(tables, progress=progress))
+            while len(_ENGINES) >= 8:
+                _ENGINES.pop(next(iter(_ENGINES)))
+            _ENGINES[key] = eng
+        return eng
 
     # --- run ------------------------------------------------------------------------------
     def run(self, *, progress=None, window_grid=True, metocean_override=None,
@@ -516,13 +522,19 @@ class Scenario(param.Parameterized):
         """Per-trip criteria, plus the time at sea: with adapted speeds a trip may come back
         later than planned, and one longer than ``max_time_at_sea_hours`` is not feasible."""
         ev = windows.evaluate_trips(trips, self.criteria())
-        # in float hours, in numpy: xarray's max of a timedelta array with NaT (the padding
-        # after an adapted trip's return) is NaT, which would hide every trip longer than
-        # allowed; and xarray's where/max/assign per variable cost a tenth of a cached run
+        # in numpy: xarray's max of a timedelta array with NaT (the padding after an adapted
+        # trip's return) is NaT, which would hide every trip longer than allowed; and xarray's
+        # where/max/assign per variable cost a tenth of a cached run. The latest time at sea as
+        # int64 ns, reduced in place over the steps at sea (no (trip, step) temporaries); a NaT
+        # at sea (the smallest int64) makes the time at sea unknown.
         time, phase = trips["time"], trips["phase"].values
-        since = (time.values - trips["departure"].values[..., None]) / np.timedelta64(1, "h")
-        at_sea = np.where(np.broadcast_to(phase >= 0, since.shape), since, -np.inf).max(-1)
-        hours = np.where(np.isfinite(at_sea), at_sea, np.nan)
+        ns = time.values.astype("datetime64[ns]", copy=False).view(np.int64)
+        at_sea = np.broadcast_to(phase >= 0, ns.shape)
+        info = np.iinfo(np.int64)
+        last = np.max(ns, axis=-1, where=at_sea, initial=info.min)
+        known = at_sea.any(-1) & (np.min(ns, axis=-1, where=at_sea, initial=info.max) > info.min)
+        since = last - trips["departure"].values.astype("datetime64[ns]").view(np.int64)
+        hours = np.where(known, since / 3.6e12, np.nan)
         over = hours > self.max_time_at_sea_hours + 1e-9
         dims = time.dims[:-1]
         return ev.assign(
@@ -731,6 +743,9 @@ def _open_cached(keys, kind):
 
 
 _TABLES: dict = {}
+#: Engines per (tables' content key, engine name, cache folder): building one checks its
+#: tables (~3 ms), which an app re-judging a plan would pay twice per change.
+_ENGINES: dict = {}
 
 
 def _tables(rao, channels, msi_channels, gamma):
@@ -814,11 +829,17 @@ def _for_netcdf(ds: xr.Dataset) -> xr.Dataset:
 def load_results(path):
     """Read a results file written by :meth:`Results.save` as (trips, grid)."""
     path = Path(path)
-    metocean.probe_netcdf(path, kind="results")  # a corrupt HDF5 attribute would crash Python
     try:
+        metocean.probe_netcdf(path, kind="results")  # a corrupt HDF5 file would crash Python
         trips = xr.load_dataset(path)
     except FileNotFoundError:
         raise DataFileError(f"results file '{path}' does not exist") from None
+    except DataFileError as exc:
+        if not isinstance(exc, metocean.UnopenableNetCDFError):
+            raise
+        raise DataFileError(  # found by the probe: never opened here
+            f"results file '{path}' cannot be read ({exc.reason}); expected a NetCDF file "
+            "written by owm-panel run (a truncated file or another format)") from None
     except Exception as exc:  # netCDF4/HDF5 raise many types for a corrupt file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise DataFileError(

@@ -489,16 +489,20 @@ def _detect_format(path):
 
 
 def _open_netcdf(path):
-    from .metocean import probe_netcdf
+    from .metocean import UnopenableNetCDFError, probe_netcdf
 
-    probe_netcdf(path, kind="RAO")  # a corrupt HDF5 attribute would crash the interpreter
     try:
+        probe_netcdf(path, kind="RAO")  # a corrupt HDF5 file would crash the interpreter
         with xr.open_dataset(path) as ds:
             return ds.load()
+    except UnopenableNetCDFError as err:  # found by the probe: never opened here
+        first = err.reason
+    except DataFileError:
+        raise
     except Exception as err:  # netCDF4/HDF5 raise many types for a corrupt file
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise DataFileError(f"RAO file '{path}': cannot be opened as NetCDF ({first}); expected "
-                            "a NetCDF file") from None
+    raise DataFileError(f"RAO file '{path}': cannot be opened as NetCDF ({first}); expected a "
+                        "NetCDF file")
 
 
 def _from_own_netcdf(ds, *, source):

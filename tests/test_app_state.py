@@ -162,11 +162,14 @@ def test_route_edit_marks_physics_stale_and_a_rerun_changes_results(state):
 
 
 def test_work_duration_rerun_keeps_the_window_grid(state):
-    grid = state.last_run.grid
+    grid, shown = state.last_run.grid, state.grid
     state.scenario.operation_hours = 5.0
     assert state.stale
     assert run(state)
     assert state.last_run.grid is grid  # Figure 10 does not depend on the work duration
+    assert state.grid is shown  # nor do its judged cells: the grid view is not sent anything
+    state.scenario.msi_sail_out_limit = 10.0
+    assert state.grid is not shown and state.grid.attrs["msi_sail_out_limit"] == 10.0
     trips = state.last_run.trips
     at_site = (trips["phase"].values[0] == 1).sum() - 1
     assert at_site * state.scenario.time_step_s == pytest.approx(5 * 3600.0, abs=60.0)

@@ -102,6 +102,52 @@ def test_calibration_never_misses_by_more_than_one_trip(n, seed):
     np.testing.assert_allclose(total, 1.0)
 
 
+def _calibrate_by_definition(m, msi_limit, bow_limit):
+    """The module docstring's calibration, by brute force over every Hs pair of the grid:
+    candidates accept c − 1 … c + 1 trips (else the nearest count); the best has the fewest
+    FP + FN, then the smallest count miss, then the lowest i + j (first in row order)."""
+    out, op = m["msi_max_sail_out"].values, m["bow_heave_max_operation"].values
+    hs_out, hs_site = m["hs_max_sail_out"].values, m["hs_max_operation"].values
+    axis = [np.concatenate([[0.0], v[v > 0]]) for v in
+            (np.unique(np.round(hs_out, 3)), np.unique(np.round(hs_site, 3)))]
+    go = (out <= msi_limit) & (op <= bow_limit)
+    c, n = int(go.sum()), go.size
+    pairs = []
+    for i, a in enumerate(axis[0]):
+        for j, b in enumerate(axis[1]):
+            hs_go = (np.round(hs_out, 3) <= a) & (np.round(hs_site, 3) <= b)
+            pairs.append((i, j, a, b, int(hs_go.sum()), int((hs_go & go).sum())))
+    misses = [abs(total - c) for *_, total, _ in pairs]
+    allowed = max(1, min(misses))
+    cands = [p for p, miss in zip(pairs, misses, strict=True) if miss <= allowed]
+    i, j, a, b, total, tp = min(cands, key=lambda p: ((p[4] - p[5]) + (c - p[5]),
+                                                       abs(p[4] - c), p[0] + p[1]))
+    return {"hs_sail_out_limit": a, "hs_site_limit": b, "calibration_miss": total - c,
+            "n_candidates": len(cands), "true_positive": tp / n,
+            "false_positive": (total - tp) / n, "false_negative": (c - tp) / n,
+            "hs_sail_out_min": min(p[2] for p in cands),
+            "hs_sail_out_max": max(p[2] for p in cands),
+            "hs_site_min": min(p[3] for p in cands), "hs_site_max": max(p[3] for p in cands)}
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 40), st.integers(0, 10_000))
+def test_calibration_is_its_definition(n, seed):
+    """Every pair of the vectorised sweep equals the brute-force reading of the definition
+    (ties included: Hs maxima on a coarse 0.1 m grid make many)."""
+    rng = np.random.default_rng(seed)
+    hs_out = np.round(rng.gamma(3.0, 0.4, n), 1)
+    m = maxima(msi_out=np.clip(rng.normal(30 + 15 * hs_out, 8), 0, 100),
+               bow=np.clip(rng.normal(0.4 * hs_out, 0.1), 0.01, None), hs_out=hs_out,
+               hs_site=np.round(hs_out * rng.uniform(0.9, 1.3, n), 1))
+    cal = compare.calibrate(m)
+    for ml in compare.MSI_LIMITS[::2]:
+        for bl in compare.BOW_LIMITS[::2]:
+            got = cal.sel(msi_limit=ml, bow_heave_limit=bl)
+            for name, value in _calibrate_by_definition(m, ml, bl).items():
+                assert float(got[name]) == pytest.approx(value, abs=1e-12), (name, ml, bl)
+
+
 def test_unknown_trips_are_counted_apart_and_never_go():
     m = maxima(msi_out=[10, np.nan, 20], bow=[0.3, 0.3, np.nan], hs_out=[0.5, 0.5, 0.5],
                hs_site=[0.5, 0.5, 0.5])

@@ -17,6 +17,8 @@ import itertools
 import math
 import os
 import signal
+import subprocess
+import sys
 import tomllib
 from contextlib import contextmanager
 from pathlib import Path
@@ -35,13 +37,13 @@ from owm_panel.scenario import FIELDS, Scenario, load_results
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_data"
 #: 40 fixed examples per property in CI; OWM_PANEL_FUZZ=<n> runs n random ones (a longer hunt).
 _HUNT = int(os.environ.get("OWM_PANEL_FUZZ", "0"))
-SETTINGS = settings(max_examples=_HUNT or 40, deadline=dt.timedelta(seconds=10),
+SETTINGS = settings(max_examples=_HUNT or 40, deadline=dt.timedelta(seconds=30),
                     derandomize=not _HUNT, database=None,
                     # no shrinking: on 100 kB of bytes it takes longer than the search
                     phases=(Phase.explicit, Phase.reuse, Phase.generate),
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
                                            HealthCheck.too_slow])
-ALARM_S = 30
+ALARM_S = 60  # above the probe's 10 s bound on one file's header (metocean._PROBE_TIMEOUT)
 _COUNTER = itertools.count()
 
 
@@ -153,15 +155,7 @@ def test_truncated_files_raise_owm_errors(seeds, tmp_path, name, fraction):
 
 
 # --- flipped bytes ----------------------------------------------------------------------------
-#: KNOWN CRASH, not fixed (issue 9, session 3): with this session's seeds, flipped bytes in the
-#: metocean and results seeds crash the interpreter (SIGSEGV in a later garbage collection),
-#: also when run alone: ``python -m pytest tests/test_fuzz_readers.py -k "flipped"`` after
-#: putting "met.nc" and "results.nc" back below. Left out of CI until found, so that the rest
-#: lands; the crash is the first item of issue 9's closing note.
-FLIPPED_READERS = ["bathy.nc", "rao.nc"]
-
-
-@pytest.mark.parametrize("name", FLIPPED_READERS)
+@pytest.mark.parametrize("name", list(READERS))
 @SETTINGS
 @given(data=st.data())
 def test_flipped_bytes_read_or_raise_owm_errors(seeds, tmp_path, name, data):
@@ -172,6 +166,60 @@ def test_flipped_bytes_read_or_raise_owm_errors(seeds, tmp_path, name, data):
     for position, value in flips:
         raw[position] = value
     _read(tmp_path, name, bytes(raw))
+
+
+# --- files that broke the NetCDF library, found by random hunts -------------------------------
+#: One byte of the results seed each, found with OWM_PANEL_FUZZ and minimised: netCDF-C fails
+#: to open the first ("NetCDF: Can't open HDF5 attribute") and the interpreter then dies in its
+#: next garbage collection; it reads the header of the second forever.
+LIBRARY_BREAKERS = {"open-fails-then-crashes": ((5785, 28), -signal.SIGSEGV),
+                    "header-never-ends": ((4080, 163), "hang")}
+_RAW_OPEN = """
+import gc, sys, netCDF4
+try:
+    netCDF4.Dataset(sys.argv[1])
+except Exception:
+    pass
+gc.collect()
+"""
+_READ = """
+import gc, sys
+from owm_panel.errors import OwmError
+from owm_panel.scenario import load_results
+try:
+    load_results(sys.argv[1])
+    print("read")
+except OwmError as exc:
+    print("OwmError:", exc)
+gc.collect()
+"""
+
+
+@pytest.mark.parametrize("case", list(LIBRARY_BREAKERS))
+def test_files_that_break_the_netcdf_library_raise_owm_errors(seeds, tmp_path, case):
+    """Read in a child process, so that a crash fails this test instead of killing pytest."""
+    (position, value), breaks = LIBRARY_BREAKERS[case]
+    raw = bytearray(seeds["results.nc"])
+    raw[position] = value
+    path = tmp_path / f"{case}.nc"
+    path.write_bytes(bytes(raw))
+
+    def child(code, timeout):
+        try:
+            return subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                                  text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    # the flip still breaks the library as found (a changed seed would test nothing)
+    raw_open = child(_RAW_OPEN, 30)
+    got = "hang" if raw_open is None else raw_open.returncode
+    assert got == breaks, (f"{case}: netCDF4 on the flipped seed gave {got}, not {breaks}: the "
+                           "seed changed; find a new example (OWM_PANEL_FUZZ=2000)")
+    read = child(_READ, 120)
+    assert read is not None and read.returncode == 0, read and read.stderr[-500:]
+    line = read.stdout.strip()
+    assert line.startswith("OwmError: ") and path.name in line and "\n" not in line, line
 
 
 # --- the scenario parser ----------------------------------------------------------------------

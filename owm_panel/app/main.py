@@ -118,7 +118,10 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
         title="owm_panel: crew transfer weather windows from vessel motions",
         sidebar=[controls, AdaptationView(state, adaptation), ExportView(state)],
         sidebar_width=400,
-        header_background="#0b3d5c")
+        header_background="#0b3d5c",
+        # none: the header's spinner restyles itself on and off around every callback (two
+        # theme passes, ~10 ms of each limit change); runs show the progress bar and status
+        busy_indicator=None)
     plan = pn.Column(
         pn.Row(pn.Column(MapView(state), WhyView(state), width=700),
                WindowsView(state), sizing_mode="stretch_width"),

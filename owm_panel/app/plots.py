@@ -359,9 +359,12 @@ def _trip_steps(trip):
     if trip is None:  # no steps: an empty trip sets no axis range
         return (np.array([], "datetime64[ns]"), np.array([], np.int8),
                 {k: np.array([]) for k in names})
-    keep = trip["phase"].values >= 0
-    return (trip["time"].values[keep], trip["phase"].values[keep],
-            {k: trip[k].values[keep].astype(float) for k in names})
+    # Through ``variables``: ``trip[k]`` builds a DataArray with its coordinates (~0.2 ms
+    # each), and the trip view takes these columns ten times per new trip.
+    var = trip.variables
+    keep = var["phase"].values >= 0
+    return (var["time"].values[keep], var["phase"].values[keep],
+            {k: var[k].values[keep].astype(float) for k in names})
 
 
 def phase_span_columns(trip) -> dict:

@@ -83,6 +83,18 @@ __all__ = [
     "validate_log",
 ]
 
+
+def _never_equal(a, b) -> bool:
+    return False
+
+
+# Before calling a watcher, param compares a parameter's old and new values; its first test,
+# ``hasattr(value, "_infinitely_iterable")``, costs an xarray object a failed attribute lookup
+# with difflib suggestions (~1 ms; ~20 ms per re-judged plan). Registered ahead of that test,
+# xarray values keep param's outcome for them (never equal: every set is an event), cheaply.
+param.parameterized.Comparator.equalities = {
+    (xr.Dataset, xr.DataArray): _never_equal, **param.parameterized.Comparator.equalities}
+
 #: The shipped sample folder (read-only, always readable besides the data folder).
 SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_data"
 #: What the app opens with no argument: the Horns Rev 3 forecast with the demo CTV.
@@ -217,12 +229,14 @@ def _file_kind(path: str, size: int, mtime_ns: int) -> str:
     try:
         import netCDF4
 
+        # a corrupt HDF5 file would crash the server: probed in a child process first
+        metocean.probe_netcdf(p, kind="data")
         # netCDF-C and HDF5 are not thread-safe: hold the locks xarray's netCDF4 backend holds
         # for its own calls (runs of other sessions read in worker threads meanwhile)
         with NETCDF4_LOCK, netCDF4.Dataset(p) as nc:
             names = set(nc.variables)
             schema = getattr(nc, "owm_panel_schema", "")
-    except (OSError, RuntimeError):
+    except (OSError, RuntimeError, DataFileError):
         return "unreadable"
     if "rao_real" in names or {"added_mass", "excitation_force"} <= names:
         return "vessel"
@@ -636,6 +650,7 @@ class PlanState(param.Parameterized):
         self.batch = lambda *, structural=False: contextlib.nullcontext()
         self.folder = DataFolder(SAMPLE_DIR if data_dir is None else data_dir)
         self._trip_key = None
+        self._grid_key = None  # (window grid, criteria) of the grid shown
         self._run: RunOutput | None = None
         self._grid_dirty = True
         self._rerun = False
@@ -734,7 +749,7 @@ class PlanState(param.Parameterized):
         self._sync_files()
         self._grid_dirty = True
         self._run = None
-        self._trip_key = None
+        self._trip_key = self._grid_key = None
         self.param.update(evaluated=None, grid=None, trip=None, verdict={}, failure_point=None,
                           comparison={},
                           selected_trip=0, cursor_time=None, error="", stale=True,
@@ -865,10 +880,10 @@ class PlanState(param.Parameterized):
         """Show a run's results; returns whether they are those of the current inputs."""
         self._accept(out)
         fresh = generation == self.generation
-        self.stale = not fresh
         n = out.trips.sizes["trip"]
-        self.status = f"{n} trips simulated in {out.seconds:.2f} s" + _run_notes(
-            out, grid_kept=grid_kept)
+        # one update: the status line renders once
+        self.param.update(stale=not fresh, status=f"{n} trips simulated in {out.seconds:.2f} s"
+                          + _run_notes(out, grid_kept=grid_kept))
         return fresh
 
     async def _look_ahead(self, snap, memo):
@@ -956,8 +971,12 @@ class PlanState(param.Parameterized):
             grid = grid.isel(member=0)
         comparison = self._compare(criteria, judged)
         values = {"evaluated": evaluated, "comparison": comparison,
-                  "grid": None if grid is None else live_grid(grid, criteria),
                   **self._selection(evaluated, comparison)}
+        # The same grid under the same limits (a trip input changed): its views keep theirs.
+        if self._grid_key is None or self._grid_key[0] is not out.grid or (
+                self._grid_key[1] != criteria):
+            values["grid"] = None if grid is None else live_grid(grid, criteria)
+            self._grid_key = (out.grid, criteria)
         with self.batch(structural=structural):
             self.param.update(**values)  # one event: every view redraws once
 
@@ -994,8 +1013,8 @@ class PlanState(param.Parameterized):
             return {"trip": None, "verdict": {}, "failure_point": None}
         i = min(self.selected_trip, ev.sizes["trip"] - 1)
         values = {}
-        if self._trip_key != (id(out), i):
-            self._trip_key = (id(out), i)
+        if self._trip_key is None or self._trip_key[0] is not out or self._trip_key[1] != i:
+            self._trip_key = (out, i)  # the run itself, not its id: ids are reused
             control = out.trips if "member" not in out.trips.dims else out.trips.isel(member=0)
             values["trip"] = control.isel(trip=i)
             if not keep_cursor:

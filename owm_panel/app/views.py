@@ -289,6 +289,7 @@ class WindowsView(pn.viewable.Viewer):
         self._cells, self._titles = _LiveSources(), _LiveSources()
         self._drawn_shape = self._shape()
         self._drawn_grid = st.grid is not None
+        self._sent = (None, None)  # (grid, selected cell) the plot shows
         self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
         st.param.watch(self._on_change, ["grid", "verdict"])
@@ -322,6 +323,7 @@ class WindowsView(pn.viewable.Viewer):
     def _plot(self):
         self._cells.reset()
         self._titles.reset()
+        self._sent = (None, None)
         content = hv.DynamicMap(pn.bind(self._content, self.param.redraws))
         # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
         # never redrawn layer carries it (a tap anywhere on the plot reports its x, y).
@@ -334,9 +336,10 @@ class WindowsView(pn.viewable.Viewer):
         return (content * hit).opts(show_legend=False)
 
     def _content(self, redraws):
-        grid = self.state.grid
+        grid, selected = self.state.grid, self._selected()
+        self._sent = (grid, selected)
         height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
-        return (plots.window_cells(grid, selected=self._selected(), height=height)
+        return (plots.window_cells(grid, selected=selected, height=height)
                 .opts(hooks=[self._cells.hook])
                 * plots.window_titles(grid).opts(hooks=[self._titles.hook]))
 
@@ -348,10 +351,14 @@ class WindowsView(pn.viewable.Viewer):
             self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
             self._pane.object = self._plot()
             return
+        selected = self._selected()
+        if self._sent[0] is grid and self._sent[1] == selected:
+            return  # a new verdict of the same cell on the same grid (a trip input changed)
         # new limits or a new selection: the cells' new colours and outline, nothing else
         if (self._drawn_grid and grid is not None
-                and self._cells.patch(plots.window_cell_frame(grid, selected=self._selected()))
+                and self._cells.patch(plots.window_cell_frame(grid, selected=selected))
                 and self._titles.patch(plots.window_title_columns(grid))):
+            self._sent = (grid, selected)
             return
         self.redraws += 1  # a glyph drawn as one value: redraw it through HoloViews
 
@@ -663,6 +670,11 @@ class Controls(pn.viewable.Viewer):
             sizing_mode="stretch_width")
         self._layout = pn.Column(run, data, route, schedule, ladder, comfort, engine,
                                  sizing_mode="stretch_width")
+        # Panel holds each change from the browser 50 ms to coalesce bursts (Syncable's
+        # private _debounce); a typed number arrives once, on Enter, and the wait was a
+        # quarter of the 200 ms a limit or work-duration change may take: applied at once.
+        for box in self._layout.select(lambda o: isinstance(o, (w.FloatInput, w.IntInput))):
+            box._debounce = 0
 
     def _hours_widget(self):
         sc = self.state.scenario
