@@ -5,13 +5,16 @@ Prints, in one run: the time to open the 119 files of the 30-year hindcast
 on one core for the shipped 6-month hindcast and the 30-year synthetic hindcast (7 departures a
 day, ≈ 75,000 trips), the cost per trip (slope of a linear fit of the run time against the
 number of trips over 0.5, 5 and 30 years), the peak memory (RSS) of each run, and the speed-up
-of a 2-worker LocalCluster over one process.
+of a 2-worker LocalCluster over one process on 5 years (and 30 years), with the CPU seconds of
+the workers and the client (what the speed-up on 2 idle cores would be, whatever else runs).
+The cluster is started before the clock; ``owm-panel run --dask local:N`` starts it while the
+inputs open (``runs.start_local_cluster``).
 
 Every measurement runs in its own process (its peak RSS is its own, BLAS pinned to one thread).
 The long hindcast is generated first if missing (``owm-panel sample-data --long-hindcast``).
 Results are per-trip only (``keep_steps=False``): 30 years of per-step data would be ~9 GB.
 
-    python benchmarks/bench_scale.py [--quick]
+    python benchmarks/bench_scale.py [--quick]   # --quick: no 30-year runs
 """
 
 from __future__ import annotations
@@ -71,10 +74,12 @@ def measure_open(case, chunk_days):
 
 
 def measure(case, workers, chunk_days):
-    """One run in this process: JSON with trips, seconds and peak RSS."""
+    """One run in this process: JSON with trips, seconds, CPU seconds (this process and each
+    worker), peak RSS and the load average before the run."""
     from owm_panel import runs
 
     sc = scenario(*CASES[case])
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.nc"
         client = cluster = None
@@ -97,7 +102,7 @@ def measure(case, workers, chunk_days):
             cluster.close()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"trips": int(sc.departures().size), "seconds": seconds, "cpu": cpu,
-                      "rss_mib": rss, "workers_cpu": workers_cpu}))
+                      "rss_mib": rss, "workers_cpu": workers_cpu, "load": load}))
 
 
 def spawn(case, *, workers=0, chunk_days=60, open_only=False):
@@ -117,7 +122,7 @@ def main(argv=None):
     ap.add_argument("--measure", help=argparse.SUPPRESS)
     ap.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--chunk-days", type=int, default=60, help="days per chunk (default 60)")
-    ap.add_argument("--quick", action="store_true", help="skip the 30-year run")
+    ap.add_argument("--quick", action="store_true", help="skip the 30-year runs")
     ap.add_argument("--open-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.measure:
@@ -162,20 +167,24 @@ def main(argv=None):
         print(f"  targets 30 years: < 180 s wall {'met' if ok_t else 'MISSED'}, < 180 s of one "
               f"core {'met' if ok_c else 'MISSED'}, < 2 GiB {'met' if ok_m else 'MISSED'}")
 
-    case = "5 years"
-    one = rows[case] if case in rows else spawn(case, chunk_days=args.chunk_days)
-    two = spawn(case, workers=2, chunk_days=args.chunk_days)
-    speedup = one["seconds"] / two["seconds"]
-    print(f"LocalCluster, 2 worker processes, {case} ({two['trips']} trips): "
-          f"{two['seconds']:.1f} s vs {one['seconds']:.1f} s in one process = "
-          f"{speedup:.2f}× wall (target ≥ 1.7×); client peak RSS {two['rss_mib']:.0f} MiB")
-    # CPU accounting, independent of what else runs: the work each process did
-    busiest = max(two["workers_cpu"])
-    lo, hi = one["cpu"] / (busiest + two["cpu"]), one["cpu"] / max(busiest, two["cpu"])
-    print(f"  CPU: one process {one['cpu']:.1f} s; cluster: workers "
-          f"{' + '.join(f'{w:.1f}' for w in two['workers_cpu'])} s, client {two['cpu']:.1f} s "
-          f"(opening the files, assembling) → on 2 idle cores between {lo:.2f}× (client work "
-          f"never overlapping the workers') and {hi:.2f}× (fully overlapping)")
+    for case in ("5 years",) + (() if args.quick else ("30 years",)):
+        one = rows[case] if case in rows else spawn(case, chunk_days=args.chunk_days)
+        two = spawn(case, workers=2, chunk_days=args.chunk_days)
+        speedup = one["seconds"] / two["seconds"]
+        print(f"LocalCluster, 2 worker processes, {case} ({two['trips']} trips): "
+              f"{two['seconds']:.1f} s vs {one['seconds']:.1f} s in one process = "
+              f"{speedup:.2f}× wall (target ≥ 1.7×); client peak RSS {two['rss_mib']:.0f} MiB; "
+              f"load average {two['load']:.2f} before it")
+        # CPU accounting, independent of what else runs: the work each process did
+        busiest = max(two["workers_cpu"])
+        lo, hi = one["cpu"] / (busiest + two["cpu"]), one["cpu"] / max(busiest, two["cpu"])
+        unused = 2 * two["seconds"] - sum(two["workers_cpu"]) - two["cpu"]
+        print(f"  CPU: one process {one['cpu']:.1f} s; cluster: workers "
+              f"{' + '.join(f'{w:.1f}' for w in two['workers_cpu'])} s, client {two['cpu']:.1f} s "
+              f"(probe, open, check; schedule, join the parts), 2 cores × wall − CPU = "
+              f"{unused:.1f} core-s unused or taken by others → on 2 idle cores between "
+              f"{lo:.2f}× (client work never overlapping the workers') and {hi:.2f}× (fully "
+              "overlapping)")
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end "
           "(other processes share them: wall times and the speed-up depend on it)")
     return None

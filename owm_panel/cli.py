@@ -78,7 +78,8 @@ def _cmd_run(args):
 
 
 def _dask_client(spec):
-    """A ``distributed.Client`` for ``local``, ``local:N`` or a scheduler address."""
+    """A ``distributed.Client`` for ``local``, ``local:N`` or a scheduler address, and the
+    cluster to close (for ``local``: futures of both, :func:`runs.start_local_cluster`)."""
     try:
         from distributed import Client
     except ImportError:
@@ -88,10 +89,10 @@ def _dask_client(spec):
         n = spec.partition(":")[2] or "2"
         if not n.isdigit() or int(n) < 1:
             raise OwmError(f"--dask {spec!r}: worker count {n!r}; expected local:N with N ≥ 1")
-        from .runs import local_cluster
+        from .runs import start_local_cluster
 
-        cluster = local_cluster(int(n))
-        return Client(cluster), cluster
+        # futures: the workers start (seconds) while the run opens its inputs
+        return start_local_cluster(int(n))
     if "://" not in spec:
         raise OwmError(f"--dask {spec!r}; expected local, local:N or a scheduler address such "
                        "as tcp://host:8786")
@@ -125,10 +126,7 @@ def _cmd_run_chunked(args, sc):
                                 keep_steps=not args.trips_only, notes=notes.append)
     finally:
         prog.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        runs.close_cluster(client, cluster)
     elapsed = time.perf_counter() - t0
     with xr.open_dataset(path) as ds:  # per-trip flags only: the file may hold GBs of steps
         flags = ds[["feasible", "unknown"]].load()

@@ -12,7 +12,9 @@ kept, and ``resume=True`` reuses them — the result is identical to an uninterr
 
 The chunks may run on a ``dask.distributed`` cluster. The response engines (RAO tables and the
 cached moment tables, built once on the client) and the bathymetry are scattered to every
-worker once; each task receives its metocean slab, so workers need no access to the files.
+worker once — the engines while the client opens the metocean files; each task receives its
+metocean slab, so workers need no access to the files (workers on this machine read their own
+slabs and write their own parts).
 
 Farms and fleets: a scenario may list the turbines of a farm (``[farm] layout = "…csv"`` with
 longitude/latitude columns) and several vessels (``[data] vessels = [...]``). The route to a
@@ -30,6 +32,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,12 +49,14 @@ from .scenario import Scenario, _keys, write_groups
 __all__ = [
     "Site",
     "check_out",
+    "close_cluster",
     "farm_sites",
     "local_cluster",
     "open_inputs",
     "read_layout",
     "run_chunked",
     "site_scenarios",
+    "start_local_cluster",
     "vessel_scenarios",
     "write_long_hindcast",
 ]
@@ -560,8 +565,10 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     resume : bool
         Reuse the completed chunks of an interrupted run of the same scenario, input files and
         chunk size. Without it, a folder of parts left by an interrupted run is an error.
-    client : distributed.Client, optional
-        Run the chunks on this Dask cluster (results identical to the serial run).
+    client : distributed.Client or concurrent.futures.Future, optional
+        Run the chunks on this Dask cluster (results identical to the serial run); a future of
+        the client (a cluster starting in a thread, :func:`start_local_cluster`) is waited for
+        only once the engines are built, while the metocean files open.
     progress : callable, optional
         ``progress(done, total)`` in chunks.
     window_grid : bool
@@ -604,9 +611,74 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     metocean._probe_many([*(scenario.path(p) for p in scenario.metocean),
                           scenario.path(scenario.bathymetry),
                           *(sites[0][1].path(sites[0][1].vessel) for _, sites in units)])
+    # the RAO tables first: on a cluster their engines are built and sent to the workers
+    # (~100 MB a vessel) in a thread while this one opens the metocean files; an error
+    # reading or building them is raised where it always was, after the metocean checks
+    try:
+        raos = _read_raos(units)
+    except Exception as exc:  # any reader error: raised below
+        raos = exc
+    engines = (_engines_soon(client, units, raos)
+               if client is not None and not isinstance(raos, Exception) else None)
+    try:
+        return _run_checked(scenario, units, raos, engines, out=out, chunk_days=int(chunk_days),
+                            resume=resume, client=client, progress=progress,
+                            window_grid=window_grid, keep_steps=keep_steps,
+                            shared_files=shared_files, notes=notes)
+    finally:
+        if engines is not None and client is not None:
+            _release(client, engines)
+
+
+def _read_raos(units) -> dict:
+    """The RAO table of every vessel (``units``' first site's scenario names its file)."""
+    return {vname: vessel.read_rao(sites[0][1].path(sites[0][1].vessel))
+            for vname, sites in units}
+
+
+def _make_engines(units, raos) -> dict:
+    """The response engine of every vessel (its RAO tables, and moment tables if cached)."""
+    return {vname: sites[0][1].make_engine(raos[vname]) for vname, sites in units}
+
+
+def _engines_soon(client, units, raos) -> Future:
+    """:func:`_make_engines` and their scatter to every worker, in a thread: a future of
+    ``(engines, {"engines": their future on the cluster})``."""
+
+    def work():
+        engines = _make_engines(units, raos)
+        return engines, _resolve(client).scatter({"engines": engines}, broadcast=True,
+                                                 hash=False)
+
+    pool = ThreadPoolExecutor(1, thread_name_prefix="owm-panel-engines")
+    try:
+        return pool.submit(work)
+    finally:
+        pool.shutdown(wait=False)  # the thread ends with its one job
+
+
+def _release(client, engines: Future) -> None:
+    """Drop the engines of :func:`_engines_soon` from the workers (waiting for them)."""
+    try:
+        _, scattered = engines.result()
+    except Exception:  # nothing arrived: nothing to drop
+        return
+    _resolve(client).cancel(list(scattered.values()))
+
+
+def _resolve(client):
+    """``client``, or the client a future of one (a cluster starting) resolves to."""
+    return client.result() if isinstance(client, Future) else client
+
+
+def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, resume,
+                 client, progress, window_grid, keep_steps, shared_files, notes) -> Path:
+    """:func:`run_chunked` once the RAO tables are read (``raos``: by vessel, or the error
+    reading them, raised after the metocean checks); ``engines`` is the future of
+    :func:`_engines_soon` on a cluster, else ``None`` (built here)."""
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
-        met, bathy = open_inputs(scenario, chunk_hours=24 * max(int(chunk_days) + 2, 31))
+        met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31))
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -619,18 +691,19 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     deps = scenario.departures()
     metocean.check_period(met, np.datetime64(deps[0]), np.datetime64(deps[-1])
                           + np.timedelta64(int(scenario.max_time_at_sea_hours * 3600), "s"))
-    engines, rao_ranges = {}, {}
-    for vname, sites in units:
-        sc = sites[0][1]
-        rao = vessel.read_rao(sc.path(sc.vessel))
-        engines[vname] = sc.make_engine(rao)
-        rao_ranges[vname] = _rao_ranges(rao)
+    if isinstance(raos, Exception):
+        raise raos
+    rao_ranges = {vname: _rao_ranges(rao) for vname, rao in raos.items()}
+    if engines is None:
+        engines, scattered = _make_engines(units, raos), None
+    else:
+        engines, scattered = engines.result()  # on the workers already, or on their way
     # only now, every input checked: the folder of parts (a user error above leaves none)
-    fingerprint = _fingerprint(scenario, chunk_days=int(chunk_days), window_grid=window_grid,
+    fingerprint = _fingerprint(scenario, chunk_days=chunk_days, window_grid=window_grid,
                                keep_steps=keep_steps)
     parts = _parts_dir(out)
     done = _prepare_parts(parts, fingerprint, resume=resume, out=out)
-    jobs = _chunks(scenario, int(chunk_days))
+    jobs = _chunks(scenario, chunk_days)
     todo = [j for j in jobs if j.index not in done]
     options = {"scenario_text": scenario.to_toml(), "window_grid": bool(window_grid),
                "keep_steps": bool(keep_steps), "rao_ranges": rao_ranges,
@@ -659,9 +732,10 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
                 if progress is not None:
                     progress(count, len(jobs))
         else:
+            client = _resolve(client)
             if shared_files is None:
                 shared_files = _is_local(client)
-            count = _run_distributed(client, todo, units, met, bathy, engines, options, parts,
+            count = _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                                      scenario=scenario, progress=progress, count=count,
                                      total=len(jobs), shared_files=bool(shared_files),
                                      stored=stored)
@@ -697,6 +771,15 @@ def check_out(path) -> None:
                             "writable file path")
 
 
+#: Slower bookkeeping of the scheduler and workers than dask's defaults (a tick every 20 ms,
+#: system monitor every 0.5 s, memory monitor every 0.1 s: 1.2 % of a core per idle worker,
+#: 2.7 % for the scheduler and client, now 0.3 % and 0.8 %), taken from the chunks: these
+#: runs have few, long tasks and nothing to show on a dashboard.
+_QUIET_CLUSTER = {"distributed.admin.tick.interval": "500ms",
+                  "distributed.admin.system-monitor.interval": "2s",
+                  "distributed.worker.memory.monitor-interval": "500ms"}
+
+
 def local_cluster(n_workers=2):
     """A ``distributed.LocalCluster`` of single-threaded worker processes for these runs.
 
@@ -719,9 +802,48 @@ def local_cluster(n_workers=2):
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
-                          "distributed.worker.profile.enabled": False}):
+                          "distributed.worker.profile.enabled": False,
+                          **_QUIET_CLUSTER}):
         return LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
                             dashboard_address=None, preload=["owm_panel.runs"])
+
+
+def start_local_cluster(n_workers=2) -> tuple[Future, Future]:
+    """:func:`local_cluster` and a client of it, started in a thread (the workers take seconds
+    to start: :func:`run_chunked` opens the inputs meanwhile).
+
+    Parameters
+    ----------
+    n_workers : int
+        Worker processes (one per core).
+
+    Returns
+    -------
+    (concurrent.futures.Future, concurrent.futures.Future)
+        Futures of the ``distributed.Client`` (not dask's default scheduler: these runs name
+        theirs) and of the ``LocalCluster``; close both when done (:func:`close_cluster`).
+    """
+    from distributed import Client
+
+    pool = ThreadPoolExecutor(1, thread_name_prefix="owm-panel-cluster")
+    try:
+        cluster = pool.submit(local_cluster, n_workers)
+        client = pool.submit(lambda: Client(cluster.result(), set_as_default=False))
+    finally:
+        pool.shutdown(wait=False)  # the thread ends with its two jobs
+    return client, cluster
+
+
+def close_cluster(client, cluster) -> None:
+    """Close a client and its cluster, either of them a future of :func:`start_local_cluster`
+    or ``None`` (one that never started is skipped: its error is the run's)."""
+    for thing in (client, cluster):
+        try:
+            thing = _resolve(thing)
+        except Exception:  # it did not start: nothing to close
+            continue
+        if thing is not None:
+            thing.close()
 
 
 def _is_local(client) -> bool:
@@ -739,62 +861,69 @@ def _is_local(client) -> bool:
     return bool(hosts) and hosts <= local
 
 
-def _run_distributed(client, todo, units, met, bathy, engines, options, parts, *, scenario,
+def _run_distributed(client, todo, units, met, bathy, scattered, options, parts, *, scenario,
                      progress, count, total, shared_files, stored):
     """Submit the chunks, a bounded number in flight; store each result as it arrives and
     call ``stored(index, result)`` once its part is written.
 
-    With ``shared_files`` the workers read their slabs from the lazily opened metocean dataset
+    ``scattered`` holds the engines' future on the cluster (:func:`_engines_soon`). With
+    ``shared_files`` the workers read their slabs from the lazily opened metocean dataset
     and write their parts themselves (this process only schedules); otherwise this process
     reads each slab, sends it with the task and writes the part that comes back.
     """
     from distributed import as_completed
 
-    # engine tables and bathymetry (and the lazy metocean dataset) go to every worker once
-    common = {"engines": engines, "bathy": bathy} | ({"met": met} if shared_files else {})
-    shared = client.scatter(common, broadcast=True, hash=False)
-    workers = max(len(client.scheduler_info().get("workers", {})), 1)
-    window = 2 * workers
-    pending = list(todo)
-    futures = as_completed()
-    live = []
-
-    def submit():
-        job = pending.pop(0)
-        key = f"owm-chunk-{job.index}-{os.getpid()}-{id(todo)}"
-        if shared_files:
-            slab = None
-            f = client.submit(_task_files, job, units, shared["met"], shared["bathy"],
-                              shared["engines"], options, _period(scenario, job), parts,
-                              key=key, pure=False)
-        else:
-            slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
-            f = client.submit(_task, job, units, slab, shared["bathy"], shared["engines"],
-                              options, key=key, pure=False)
-        live.append((f, slab))
-        futures.add(f)
-
+    # what every task needs goes to every worker once: bathymetry, the plan (its scenarios
+    # unpickle in ~3 ms), the options (and the lazy metocean dataset)
+    common = {"bathy": bathy, "units": units, "options": options}
+    shared = client.scatter(common | ({"met": met} if shared_files else {}), broadcast=True,
+                            hash=False)
     try:
-        while pending and len(live) < window:
-            submit()
-        for f in futures:
-            index, result = f.result()
-            slab = next(s for g, s in live if g is f)
-            live.remove((f, slab))
-            f.release()
-            if slab is not None:
-                slab.release()
-                _store(parts, index, result)
-            # the next chunk goes out before this process joins the part: workers never wait
-            if pending:
+        engines = scattered["engines"]
+        workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        window = 2 * workers
+        pending = list(todo)
+        futures = as_completed(loop=client.loop)  # this client: it need not be the default
+        live = []
+
+        def submit():
+            job = pending.pop(0)
+            key = f"owm-chunk-{job.index}-{os.getpid()}-{id(todo)}"
+            if shared_files:
+                slab = None
+                f = client.submit(_task_files, job, shared["units"], shared["met"],
+                                  shared["bathy"], engines, shared["options"],
+                                  _period(scenario, job), parts, key=key, pure=False)
+            else:
+                slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
+                f = client.submit(_task, job, shared["units"], slab, shared["bathy"], engines,
+                                  shared["options"], key=key, pure=False)
+            live.append((f, slab))
+            futures.add(f)
+
+        try:
+            while pending and len(live) < window:
                 submit()
-            stored(index, result)
-            count += 1
-            if progress is not None:
-                progress(count, total)
+            for f in futures:
+                index, result = f.result()
+                slab = next(s for g, s in live if g is f)
+                live.remove((f, slab))
+                f.release()
+                if slab is not None:
+                    slab.release()
+                    _store(parts, index, result)
+                # the next chunk goes out before this process joins the part: workers never
+                # wait
+                if pending:
+                    submit()
+                stored(index, result)
+                count += 1
+                if progress is not None:
+                    progress(count, total)
+        finally:
+            if live:
+                client.cancel([x for pair in live for x in pair if x is not None])
     finally:
-        if live:
-            client.cancel([x for pair in live for x in pair if x is not None])
         client.cancel(list(shared.values()))
     return count
 
@@ -851,6 +980,7 @@ class _Assembly:
         self.groups = [(None, "trip")] + ([("windows", "date")] if window_grid else [])
         self.next, self.offsets, self.stats, self.tmp = 0, {}, [], None
         self.held: dict[int, tuple] = {}
+        self.nc = None  # the file, open for appending from the second part to the end
 
     def advance(self, done, *, index=None, result=None) -> None:
         """Join the parts of ``done`` (chunk indices) that follow the parts joined so far.
@@ -874,12 +1004,14 @@ class _Assembly:
         """Join the remaining parts, move the file to ``out``; the parts' :func:`_note_stats`
         (their attribute, left out of ``out``)."""
         self.advance(range(len(self.files)))
+        self._close()
         os.replace(self.tmp, self.out)
         self.tmp = None
         return self.stats
 
     def abort(self) -> None:
         """Remove the temporary file (the parts stay, for ``resume``)."""
+        self._close()
         if self.tmp is not None:
             Path(self.tmp).unlink(missing_ok=True)
             self.tmp = None
@@ -898,28 +1030,38 @@ class _Assembly:
                                 encoding=_encoding(first), unlimited_dims=(dim,))
                 self.offsets[name] = first.sizes[dim]
 
+    def _close(self) -> None:
+        if self.nc is not None:
+            self.nc.close()
+            self.nc = None
+
     def _append(self, path: Path, held=None) -> None:
         import contextlib
 
-        import netCDF4
+        if self.nc is None:
+            import netCDF4
 
-        with netCDF4.Dataset(self.tmp, "a") as nc:
-            for g, (name, dim) in enumerate(self.groups):
-                target = nc if name is None else nc.groups[name]
+            # open once, not once a part: opening and closing (flushing) the file each time
+            # cost ~15 ms a part, on a cluster in the one process that also schedules
+            self.nc = netCDF4.Dataset(self.tmp, "a")
+            for name, _ in self.groups:
+                target = self.nc if name is None else self.nc.groups[name]
                 target.set_auto_maskandscale(False)  # values arrive encoded already
-                with (contextlib.nullcontext(held[g]) if held is not None else
-                      xr.open_dataset(path, group=name, decode_timedelta=False)) as part:
-                    part.load()
-                    if name is None:
-                        self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
-                    offset, n = self.offsets[name], part.sizes[dim]
-                    for k, v in part.variables.items():
-                        if dim not in v.dims:
-                            continue
-                        index = tuple(slice(offset, offset + n) if d == dim else slice(None)
-                                      for d in v.dims)
-                        target.variables[k][index] = _raw(v.values)
-                    self.offsets[name] = offset + n
+        for g, (name, dim) in enumerate(self.groups):
+            target = self.nc if name is None else self.nc.groups[name]
+            with (contextlib.nullcontext(held[g]) if held is not None else
+                  xr.open_dataset(path, group=name, decode_timedelta=False)) as part:
+                part.load()
+                if name is None:
+                    self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
+                offset, n = self.offsets[name], part.sizes[dim]
+                for k, v in part.variables.items():
+                    if dim not in v.dims:
+                        continue
+                    index = tuple(slice(offset, offset + n) if d == dim else slice(None)
+                                  for d in v.dims)
+                    target.variables[k][index] = _raw(v.values)
+                self.offsets[name] = offset + n
 
 
 # --------------------------------------------------------------------------------------------

@@ -404,3 +404,34 @@ def test_chunked_run_checks_out_before_computing(plan, tmp_path, capsys, monkeyp
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         ["results", "a-file"] + (["locked"] if os.geteuid() != 0 else []))
     assert list(folder.iterdir()) == []
+
+
+def test_rao_error_raised_after_the_metocean_checks(plan, client, tmp_path):
+    """The RAO tables are read before the metocean files open (on a cluster the engines travel
+    meanwhile), yet a bad RAO file is reported where it always was: after the metocean and
+    coverage checks. Nothing is left behind."""
+    bad = tmp_path / "bad_rao.nc"
+    bad.write_text("not a netcdf file")
+    for start, end, error, match in (
+            ("2018-11-01", "2018-11-30", CoverageError, r"scenario period 2018-11-01.*is not "
+                                                        r"covered"),
+            ("2018-11-01", "2018-11-02", DataFileError, r"RAO file .*bad_rao\.nc")):
+        sc = cut(plan, start, end)
+        sc.vessel = str(bad)
+        for on in (None, client):
+            with pytest.raises(error, match=match):
+                runs.run_chunked(sc, out=tmp_path / "x.nc", chunk_days=1, client=on)
+    assert [p.name for p in tmp_path.iterdir()] == ["bad_rao.nc"]
+
+
+def test_cluster_started_in_a_thread(serial, tmp_path):
+    """``start_local_cluster`` (``--dask local:N``): the run opens its inputs while the workers
+    start, with the same results."""
+    sc, reference = serial
+    client, cluster = runs.start_local_cluster(1)
+    try:
+        out = runs.run_chunked(sc, out=tmp_path / "dask.nc", chunk_days=4, client=client)
+    finally:
+        runs.close_cluster(client, cluster)
+    assert_same_file(reference, out)
+    assert cluster.result().status.name == "closed"
