@@ -271,6 +271,9 @@ def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page
     for value in (hours - 0.5, hours, hours - 0.5, hours):
         page.wait_for_function("() => (owm.text('.owm-status') || '').includes('simulated')",
                                timeout=TIMEOUT)
+        # and the run's look-ahead done (the Run button enabled again): a change made during
+        # it waits for it, which is the previous run's time, not this change's
+        page.locator(".owm-run button:not([disabled])").wait_for(timeout=TIMEOUT)
         before = page.evaluate(f"() => Array.from({SPANS}.data.time_end)")
         box.fill(f"{value:g}")
         page.evaluate(WORK_TIMER)
@@ -284,7 +287,7 @@ def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page
         assert starts[2] > ends[1]
         in_page.append(page.evaluate("() => window.owmWork.data - window.owmWork.enter") / 1e3)
     page.locator(".owm-status p", has_text="states new").wait_for()
-    app["timings"]["work"] = (float(np.median(in_page)), max(in_page))
+    app["timings"]["work"] = (float(np.median(in_page)), max(in_page), in_page)
 
 
 def test_download_the_windows_csv(offline_page):
@@ -350,7 +353,8 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"route change (drag, re-run, redraw) {1000 * app['timings']['route']:.0f} ms; "
             f"work-duration change, in the page from the Enter key to the trip plot's new data "
             f"{1000 * app['timings']['work'][0]:.0f} ms median of 4 (max "
-            f"{1000 * app['timings']['work'][1]:.0f} ms); "
+            f"{1000 * app['timings']['work'][1]:.0f} ms; in order "
+            f"{', '.join(f'{1000 * t:.0f}' for t in app['timings']['work'][2])} ms); "
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
     print(line)

@@ -891,6 +891,10 @@ class PlanState(param.Parameterized):
         side (:func:`prefetch_work_durations`) in a worker thread, so that the next step finds
         every state. Part of the run (the Run button stays disabled the ~0.1 s it takes), so
         that no thread outlives it; a failure is logged, never shown as the run's."""
+        # first let the event loop send the results just shown: the look-ahead's thread would
+        # compete with it for the GIL (the first work-duration step after a route change then
+        # reached the page in ~280 ms instead of ~160)
+        await asyncio.sleep(0.02)
         try:
             await asyncio.to_thread(prefetch_work_durations, snap, memo)
         except Exception:  # the results are shown already: a look-ahead only saves time later
