@@ -311,12 +311,6 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
     first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     if first.error:
         raise ScenarioError(first.error)
-    # Put what is alive now (the libraries, the opening inputs: most of the heap) out of the
-    # cyclic collector's reach: its full passes took 135–320 ms every few seconds, stalling
-    # whatever change a planner had just made (60–140 ms once frozen). Sessions are collected
-    # as before.
-    gc.collect()
-    gc.freeze()
     # Simulate the opening plan once in the background: sessions then open with its results.
     threading.Thread(target=lambda: asyncio.run(first.run()), name="owm-panel-warm-up",
                      daemon=True).start()
