@@ -10,6 +10,7 @@ measured latencies go to ``test-artifacts/``.
 import csv
 import io
 import os
+import re
 import time
 
 import numpy as np
@@ -356,6 +357,11 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"{1000 * app['timings']['work'][1]:.0f} ms; in order "
             f"{', '.join(f'{1000 * t:.0f}' for t in app['timings']['work'][2])} ms); "
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    passes = [int(m) for m in re.findall(r"owm_panel gc: full pass (\d+) ms",
+                                         app["server"].log.read_text(encoding="utf-8"))]
+    line += (f"; full garbage collections of the server so far (main.IdleCollector's, in idle "
+             f"moments, and Bokeh's when it discards a session): {len(passes)} "
+             f"({', '.join(map(str, passes))} ms)")
     (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
     print(line)
 

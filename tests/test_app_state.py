@@ -489,3 +489,64 @@ def test_a_route_or_work_change_evaluates_only_the_states_it_changes(state):
                                rtol=1e-12, equal_nan=True)
     np.testing.assert_allclose(out.grid["msi_max_out"].values, plain.grid["msi_max_out"].values,
                                rtol=1e-12, equal_nan=True)
+
+
+def test_full_garbage_collections_wait_for_an_idle_server():
+    """The served app's full collections (135–320 ms each) run when nothing has allocated for
+    a while, never within ``min_s`` of the last, and at the latest after ``max_s``; Python's
+    own full passes are off meanwhile and back after ``stop``."""
+    import gc
+
+    from owm_panel.app.main import IdleCollector
+
+    now = [1000.0]
+    full = []
+
+    def seen(phase, info):
+        if phase == "start" and info["generation"] == 2:
+            full.append(now[0])
+
+    before = gc.get_threshold()
+    collector = IdleCollector(idle_s=2.0, min_s=10.0, max_s=60.0, clock=lambda: now[0])
+    collector.start()
+    gc.callbacks.append(seen)
+    gc.disable()  # the young collections are the test's own (gc.collect(0)), at known times
+    try:
+        assert gc.get_threshold()[:2] == before[:2] and gc.get_threshold()[2] >= 2**30
+        now[0] += 11.0
+        assert collector.tick()  # idle (nothing collected since the start) and 11 s since
+        now[0] += 3.0
+        assert not collector.tick()  # idle, but 3 s after the last full pass
+        for _ in range(55):  # busy: a young collection every second
+            now[0] += 1.0
+            gc.collect(0)
+            assert not collector.tick()
+        now[0] += 3.0
+        gc.collect(0)
+        assert collector.tick()  # busy, but 61 s since the last full pass
+        now[0] += 10.0
+        assert collector.tick()  # idle for 10 s, 10 s since
+        assert full == [1011.0, 1072.0, 1082.0] and collector.full_passes == 3
+        # a discarded session's memory: given back at the next idle moment (whatever the
+        # time since the last pass), or at the latest release_max_s after it was asked for
+        released = []
+        collector.release = lambda: (released.append(now[0]), gc.collect())
+        now[0] += 1.0
+        collector.release_soon()
+        assert not collector.tick()  # busy (the pass above) 1 s ago
+        now[0] += 1.5
+        assert collector.tick()  # idle: released 2.5 s after the last pass
+        collector.release_soon()
+        for _ in range(9):  # busy
+            now[0] += 1.0
+            gc.collect(0)
+            assert not collector.tick()
+        now[0] += 1.0
+        gc.collect(0)
+        assert collector.tick()  # busy, but asked for 10 s ago
+        assert released == [1084.5, 1094.5] and full[-2:] == released
+    finally:
+        gc.enable()
+        gc.callbacks.remove(seen)
+        collector.stop()
+    assert gc.get_threshold() == before

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import panel as pn
+from tornado.ioloop import PeriodicCallback
 
 from owm_panel.app.state import (
     _RUNS,
@@ -64,6 +65,9 @@ __all__ = ["create_app", "serve"]
 ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
 #: Set (non-empty) in the server's environment: one memory line per discarded session.
 ENV_MEMORY_REPORT = "OWM_PANEL_MEMORY_REPORT"
+#: Set (non-empty) in the server's environment: one line per full garbage collection
+#: (``owm_panel gc: full pass 183 ms, ended at <Unix time>``), whoever ran it.
+ENV_GC_REPORT = "OWM_PANEL_GC_REPORT"
 #: Largest websocket message the server accepts: a scenario upload with room to spare, or a
 #: motion log (base64 adds a third). [bytes]
 WEBSOCKET_MAX_MESSAGE_BYTES = max(16 * MAX_UPLOAD_BYTES, 2 * MAX_LOG_BYTES)
@@ -239,11 +243,110 @@ def memory_report() -> str:
             f"{os.environ.get('PYTHONMALLOC') or 'pymalloc'}")
 
 
+#: The served app's collector (:func:`serve`); ``None`` under ``panel serve``.
+_COLLECTOR: IdleCollector | None = None
+
+
 def _release_memory_later(session_context):
-    # Bokeh and Panel drop the session's document after its destroy callbacks: trim then.
+    # Bokeh and Panel drop the session's document after its destroy callbacks: trim then (at
+    # an idle moment of the server, at the latest 10 s later, under owm-panel serve).
+    if _COLLECTOR is not None:
+        _COLLECTOR.release_soon()
+        return
     from tornado.ioloop import IOLoop
 
     IOLoop.current().call_later(1.0, _release_memory)
+
+
+class IdleCollector:
+    """Python's full garbage collections, moved to the server's idle moments.
+
+    The cyclic collector's automatic full pass (every generation: the libraries, the inputs,
+    every session; ~400 MB) took 135–320 ms every few seconds under a planner's changes, and
+    a change that met one waited that long. Here the automatic full pass is off (its
+    threshold out of reach); the young generations are collected as usual. :meth:`tick`
+    (every second on the server's loop) runs the full pass once no young collection has run
+    for ``idle_s`` (nothing allocating: no session busy, no run), at most every ``min_s``,
+    and in any case after ``max_s`` (a server never idle keeps its garbage bounded). The
+    memory of a discarded session is given back the same way (``release``, asked for by
+    :meth:`release_soon`): at the next idle moment, at the latest ``release_max_s`` later.
+    (Bokeh and Panel still collect once when they destroy a session's document.)
+
+    Parameters
+    ----------
+    idle_s, min_s, max_s, release_max_s : float
+        [s]
+    release : callable, optional
+        Gives discarded sessions' memory back, a full collection included
+        (:func:`_release_memory`).
+    clock : callable
+        Monotonic seconds (tests pass their own).
+    """
+
+    def __init__(self, *, idle_s=2.0, min_s=10.0, max_s=60.0, release_max_s=10.0,
+                 release=None, clock=None):
+        import time
+
+        self.idle_s, self.min_s, self.max_s = float(idle_s), float(min_s), float(max_s)
+        self.release_max_s, self.release = float(release_max_s), release
+        self.clock = clock or time.monotonic
+        self.last_young = self.last_full = self.clock()
+        self.release_asked = None  # when a release was asked for and not yet done
+        self.full_passes = 0
+        self._thresholds = None
+        self._report = bool(os.environ.get(ENV_GC_REPORT))
+        self._full_since = None
+
+    def _on_collect(self, phase, info):
+        if info["generation"] < 2:
+            if phase == "start":
+                self.last_young = self.clock()
+        elif self._report:  # timed with the wall clock, whatever clock the schedule uses
+            import time
+
+            if phase == "start":
+                self._full_since = time.perf_counter()
+            elif self._full_since is not None:
+                took = 1000 * (time.perf_counter() - self._full_since)
+                print(f"owm_panel gc: full pass {took:.0f} ms, ended at {time.time():.3f}",
+                      flush=True)
+                self._full_since = None
+
+    def start(self):
+        """Take over the full passes (automatic ones off until :meth:`stop`)."""
+        self._thresholds = gc.get_threshold()
+        young, middle, _ = self._thresholds
+        gc.set_threshold(young, middle, 2**30)
+        gc.callbacks.append(self._on_collect)
+
+    def stop(self):
+        if self._on_collect in gc.callbacks:
+            gc.callbacks.remove(self._on_collect)
+        if self._thresholds is not None:
+            gc.set_threshold(*self._thresholds)
+            self._thresholds = None
+
+    def release_soon(self):
+        """Ask for :attr:`release` at the next idle moment (a session was discarded)."""
+        if self.release_asked is None:
+            self.release_asked = self.clock()
+
+    def tick(self) -> bool:
+        """Run the release or the full pass if due; whether it ran."""
+        now = self.clock()
+        since = now - self.last_full
+        idle = now - self.last_young >= self.idle_s
+        if self.release_asked is not None and self.release is not None and (
+                idle or now - self.release_asked >= self.release_max_s):
+            self.release_asked = None
+            self.release()
+        elif not ((idle and since >= self.min_s) or since >= self.max_s):
+            return False
+        else:
+            gc.collect()
+        self.last_full = self.last_young = self.clock()  # the pass's own young collections
+        self.full_passes += 1
+        return True
 
 
 def _free_port(address: str) -> int:
@@ -327,10 +430,19 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
            if v is not None})
     print(f"owm_panel app at http://{address}:{server.port}/", flush=True)
     server.start()
+    global _COLLECTOR
+    _COLLECTOR = collector = IdleCollector(release=_release_memory)
+    collector.start()
+    ticks = PeriodicCallback(collector.tick, 1000)
+    server.io_loop.add_callback(ticks.start)
     try:
         server.io_loop.start()
     except KeyboardInterrupt:
         pass
+    finally:
+        ticks.stop()
+        collector.stop()
+        _COLLECTOR = None
     return 0
 
 
