@@ -45,6 +45,7 @@ import itertools
 import os
 import re
 import tempfile
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -350,9 +351,10 @@ class UnopenableNetCDFError(DataFileError):
         self.reason = reason
 
 
-def _probe_child(paths: list[str]) -> dict[int, tuple[str, str] | None]:
-    """Probe ``paths`` in one child process, until the first file that fails: the result of
-    every file probed (by index); files after a failure are absent."""
+def _probe_child(paths: list[str], report) -> int:
+    """Probe ``paths`` in one child process, until the first file that fails, calling
+    ``report(index, result)`` for each file as the child reaches it; files after a failure
+    are not reported. Returns how many were."""
     import queue
     import subprocess
     import sys
@@ -368,7 +370,13 @@ def _probe_child(paths: list[str]) -> dict[int, tuple[str, str] | None]:
         lines.put(None)
 
     threading.Thread(target=pump, daemon=True).start()
-    out: dict[int, tuple[str, str] | None] = {}
+    count = 0
+
+    def put(result):
+        nonlocal count
+        report(count, result)
+        count += 1
+
     started = False
     try:
         while True:
@@ -377,41 +385,83 @@ def _probe_child(paths: list[str]) -> dict[int, tuple[str, str] | None]:
             except queue.Empty:
                 proc.kill()
                 if started:
-                    out[len(out)] = ("bad", "the NetCDF library did not finish reading its "
-                                            f"header in {_PROBE_TIMEOUT:.0f} s")
-                return out
+                    put(("bad", "the NetCDF library did not finish reading its header in "
+                                f"{_PROBE_TIMEOUT:.0f} s"))
+                return count
             if line is None:
                 break
             if line == "ready\n":
                 started = True
                 continue
-            index, status, *why = line.rstrip("\n").split(" ", 2)
+            _, status, *why = line.rstrip("\n").split(" ", 2)
             why = why[0] if why else ""
-            out[int(index)] = (None if status == "ok" else ("open", why) if status == "open"
-                               else ("bad", f"a corrupt header or attribute: {why}"))
+            put(None if status == "ok" else ("open", why) if status == "open"
+                else ("bad", f"a corrupt header or attribute: {why}"))
         code = proc.wait()
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
         proc.stdout.close()
-    if started and code != 3 and len(out) < len(paths):  # 3: the child named the bad file
-        out[len(out)] = ("bad", f"the NetCDF library crashed reading it (exit {code})")
-    return out
+    if started and code != 3 and count < len(paths):  # 3: the child named the bad file
+        put(("bad", f"the NetCDF library crashed reading it (exit {code})"))
+    return count
 
 
-def _probe_all(keys: Sequence[tuple]) -> None:
-    """Probe the files of ``keys`` not probed yet, all in one child process (one more after
-    each file that kills it), and remember the results."""
-    todo = list(dict.fromkeys(k for k in keys if k not in _PROBED))
-    if len(_PROBED) + len(todo) > 4096:
-        _PROBED.clear()  # bounded: file states of a long session
-    while todo:
-        found = _probe_child([k[0] for k in todo]) or {
-            0: ("bad", "the NetCDF probe did not start")}
-        for i, why in found.items():
-            _PROBED[todo[i]] = why
-        todo = todo[len(found):]
+#: Guards :data:`_PROBED` and :data:`_PENDING`; notified as results arrive.
+_PROBE_LOCK = threading.Condition()
+#: File states a probe in a background thread is about to report (:func:`_probe_many`).
+_PENDING: set[tuple] = set()
+
+
+def _run_probes(todo: list[tuple]) -> None:
+    """Probe the file states ``todo`` (all in :data:`_PENDING`), one child process for all
+    (one more after each file that kills it), publishing each result as it arrives."""
+    try:
+        while todo:
+            def report(index, result, batch=todo):
+                with _PROBE_LOCK:
+                    _PROBED[batch[index]] = result
+                    _PENDING.discard(batch[index])
+                    _PROBE_LOCK.notify_all()
+
+            done = _probe_child([k[0] for k in todo], report)
+            if done == 0:
+                report(0, ("bad", "the NetCDF probe did not start"))
+                done = 1
+            todo = todo[done:]
+    finally:  # whatever went unreported is probed again by whoever needs it
+        with _PROBE_LOCK:
+            _PENDING.difference_update(todo)
+            _PROBE_LOCK.notify_all()
+
+
+def _probe_all(keys: Sequence[tuple], *, wait: bool = True) -> dict | None:
+    """Probe the file states of ``keys`` not probed or being probed yet, in one child
+    process, and remember the results; with ``wait``, until every one of ``keys`` has its
+    result (returned, by key), else in a background thread (:func:`probe_netcdf` then waits
+    for its file's)."""
+    keys = list(dict.fromkeys(keys))
+    while True:
+        with _PROBE_LOCK:
+            if len(_PROBED) > 4096:
+                _PROBED.clear()  # bounded: file states of a long session
+            todo = [k for k in keys if k not in _PROBED and k not in _PENDING]
+            _PENDING.update(todo)
+        if todo and not wait:
+            threading.Thread(target=_run_probes, args=(todo,), daemon=True,
+                             name="owm-panel-probe").start()
+            return
+        if todo:
+            _run_probes(todo)
+        if not wait:
+            return None
+        with _PROBE_LOCK:
+            _PROBE_LOCK.wait_for(lambda: _PENDING.isdisjoint(keys))
+            if all(k in _PROBED for k in keys):
+                return {k: _PROBED[k] for k in keys}
+        # a result lost (its probe failed unexpectedly, or a long session's bound cleared
+        # it): never "intact" by default, probed again
 
 
 def _probe_key(path: Path) -> tuple | None:
@@ -429,9 +479,11 @@ def _probe_key(path: Path) -> tuple | None:
 
 
 def _probe_many(paths) -> None:
-    """Probe every NetCDF-4 file of ``paths`` not probed yet, in one child process, and keep
-    the results for :func:`probe_netcdf` (which raises, file by file, where it is called)."""
-    _probe_all([k for k in (_probe_key(Path(p)) for p in paths) if k is not None])
+    """Start probing every NetCDF-4 file of ``paths`` not probed yet, in one child process
+    in the background, for :func:`probe_netcdf` (which waits for its file's result and
+    raises, file by file, where it is called): the files are opened as the child reaches
+    them, not once it has read every header (0.9 s for 119 files)."""
+    _probe_all([k for k in (_probe_key(Path(p)) for p in paths) if k is not None], wait=False)
 
 
 def probe_netcdf(path, *, kind: str = "metocean") -> None:
@@ -450,9 +502,9 @@ def probe_netcdf(path, *, kind: str = "metocean") -> None:
     """
     many = [path] if isinstance(path, str | os.PathLike) else list(path)
     keys = [(Path(p), _probe_key(Path(p))) for p in many]
-    _probe_all([k for _, k in keys if k is not None])
+    results = _probe_all([k for _, k in keys if k is not None])
     for p, key in keys:
-        found = None if key is None else _PROBED.get(key)
+        found = None if key is None else results[key]
         if found is None:
             continue
         what, why = found
@@ -1207,16 +1259,18 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
 def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
     """The files that supply one group in time order, checked to join in time: no overlap, the
     same grid."""
-    parts = sorted(parts, key=lambda p: p[1]["time"].values[0])
+    # through .variables: a DataArray per lookup cost 0.3 s for 119 files
+    parts = sorted(parts, key=lambda p: p[1].variables["time"].values[0])
     for (pa, a), (pb, b) in itertools.pairwise(parts):
-        if b["time"].values[0] <= a["time"].values[-1]:
+        va, vb = a.variables, b.variables
+        if vb["time"].values[0] <= va["time"].values[-1]:
             raise DataFileError(
                 f"metocean files '{_name(pa)}' and '{_name(pb)}' both give {name} at "
-                f"{_timestamp(b['time'].values[0])}; expected one source per group and time"
+                f"{_timestamp(vb['time'].values[0])}; expected one source per group and time"
             )
         for dim in (*_SPATIAL, "member"):
             same = (dim in a.dims) == (dim in b.dims) and (
-                dim not in a.dims or np.array_equal(a[dim].values, b[dim].values)
+                dim not in a.dims or np.array_equal(va[dim].values, vb[dim].values)
             )
             if not same:
                 raise DataFileError(
@@ -1235,26 +1289,28 @@ def _join_in_time(datasets: Sequence[xr.Dataset]) -> xr.Dataset:
     if len(datasets) == 1:
         return first
     names = list(first.data_vars)
+    dims = {v: first.variables[v].dims for v in names}
     regular = all(
         list(d.data_vars) == names
-        and all(d[v].dims == first[v].dims and "time" in first[v].dims for v in names)
-        and all("time" not in c.dims for k, c in d.coords.items() if k != "time")
+        and all(d.variables[v].dims == dims[v] and "time" in dims[v] for v in names)
+        and all("time" not in d.variables[k].dims for k in d.coords if k != "time")
         for d in datasets
     )
     if not regular:
         return xr.concat(list(datasets), dim="time")
     variables = {}
     for v in names:
-        var = first[v].variable
-        arrays = [d[v].data for d in datasets]
+        var = first.variables[v]
+        arrays = [d.variables[v].data for d in datasets]
         axis = var.dims.index("time")
         lazy = any(isinstance(a, dask.array.Array) for a in arrays)
         joined = (dask.array.concatenate(arrays, axis=axis) if lazy
                   else np.concatenate(arrays, axis=axis))
         variables[v] = xr.Variable(var.dims, joined, var.attrs, encoding=var.encoding)
-    time = first["time"].variable
-    coords = {k: c.variable for k, c in first.coords.items() if k != "time"}
-    coords["time"] = xr.Variable("time", np.concatenate([d["time"].values for d in datasets]),
+    time = first.variables["time"]
+    coords = {k: first.variables[k] for k in first.coords if k != "time"}
+    coords["time"] = xr.Variable("time", np.concatenate([d.variables["time"].values
+                                                         for d in datasets]),
                                  time.attrs, encoding=time.encoding)
     return xr.Dataset(variables, coords=coords, attrs=first.attrs)
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import dask
+import dask.array
 import numpy as np
 import pandas as pd
 import xarray as xr
@@ -238,8 +239,12 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31):
     met = metocean.open_metocean(paths if len(paths) > 1 else paths[0],
                                  chunks={"time": int(chunk_hours)})
     # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
-    # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files)
-    (met,) = dask.optimize(met)
+    # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files); variable by
+    # variable, as culling costs layers × keys (119 files: 1.2 s for the dataset, 0.4 s so)
+    met = met.copy()
+    for var in met.data_vars.values():
+        if isinstance(var.data, dask.array.Array):
+            (var.variable.data,) = dask.optimize(var.data)
     bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
     return met, bathy
 
@@ -464,7 +469,12 @@ def _task_files(job, units, met, bathy, engines, options, period, parts):
     """A task on a worker that sees the client's files: it reads its own slab of the (lazy)
     metocean dataset and writes its own part; the result goes back too (a few hundred kB),
     so that the client joins it without reading the part again."""
-    slab = _slab(met, *period)
+    from xarray.backends.locks import HDF5_LOCK
+
+    # ``met`` came pickled: its arrays hold locks of their own, not this process's HDF5 lock,
+    # which a part written by another thread of this worker holds (HDF5 is not thread-safe)
+    with HDF5_LOCK:
+        slab = _slab(met, *period)
     result = _run_chunk(job, units, slab, bathy, engines, **options)
     _store(parts, job.index, result)
     return job.index, result
