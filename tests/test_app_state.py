@@ -527,24 +527,6 @@ def test_full_garbage_collections_wait_for_an_idle_server():
         now[0] += 10.0
         assert collector.tick()  # idle for 10 s, 10 s since
         assert full == [1011.0, 1072.0, 1082.0] and collector.full_passes == 3
-        # a discarded session's memory: given back at the next idle moment (whatever the
-        # time since the last pass), or at the latest release_max_s after it was asked for
-        released = []
-        collector.release = lambda: (released.append(now[0]), gc.collect())
-        now[0] += 1.0
-        collector.release_soon()
-        assert not collector.tick()  # busy (the pass above) 1 s ago
-        now[0] += 1.5
-        assert collector.tick()  # idle: released 2.5 s after the last pass
-        collector.release_soon()
-        for _ in range(9):  # busy
-            now[0] += 1.0
-            gc.collect(0)
-            assert not collector.tick()
-        now[0] += 1.0
-        gc.collect(0)
-        assert collector.tick()  # busy, but asked for 10 s ago
-        assert released == [1084.5, 1094.5] and full[-2:] == released
     finally:
         gc.enable()
         gc.callbacks.remove(seen)

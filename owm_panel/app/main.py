@@ -243,16 +243,8 @@ def memory_report() -> str:
             f"{os.environ.get('PYTHONMALLOC') or 'pymalloc'}")
 
 
-#: The served app's collector (:func:`serve`); ``None`` under ``panel serve``.
-_COLLECTOR: IdleCollector | None = None
-
-
 def _release_memory_later(session_context):
-    # Bokeh and Panel drop the session's document after its destroy callbacks: trim then (at
-    # an idle moment of the server, at the latest 10 s later, under owm-panel serve).
-    if _COLLECTOR is not None:
-        _COLLECTOR.release_soon()
-        return
+    # Bokeh and Panel drop the session's document after its destroy callbacks: trim then.
     from tornado.ioloop import IOLoop
 
     IOLoop.current().call_later(1.0, _release_memory)
@@ -267,31 +259,26 @@ class IdleCollector:
     threshold out of reach); the young generations are collected as usual. :meth:`tick`
     (every second on the server's loop) runs the full pass once no young collection has run
     for ``idle_s`` (nothing allocating: no session busy, no run), at most every ``min_s``,
-    and in any case after ``max_s`` (a server never idle keeps its garbage bounded). The
-    memory of a discarded session is given back the same way (``release``, asked for by
-    :meth:`release_soon`): at the next idle moment, at the latest ``release_max_s`` later.
-    (Bokeh and Panel still collect once when they destroy a session's document.)
+    and in any case after ``max_s`` (a server never idle keeps its garbage bounded). A
+    discarded session's memory is still given back 1 s after Bokeh discards it
+    (:func:`_release_memory`; deferring it to an idle moment left the load test's server
+    ~80 MB larger once its sessions had closed), and Bokeh and Panel collect once when they
+    discard a session's document.
 
     Parameters
     ----------
-    idle_s, min_s, max_s, release_max_s : float
+    idle_s, min_s, max_s : float
         [s]
-    release : callable, optional
-        Gives discarded sessions' memory back, a full collection included
-        (:func:`_release_memory`).
     clock : callable
         Monotonic seconds (tests pass their own).
     """
 
-    def __init__(self, *, idle_s=2.0, min_s=10.0, max_s=60.0, release_max_s=10.0,
-                 release=None, clock=None):
+    def __init__(self, *, idle_s=2.0, min_s=10.0, max_s=60.0, clock=None):
         import time
 
         self.idle_s, self.min_s, self.max_s = float(idle_s), float(min_s), float(max_s)
-        self.release_max_s, self.release = float(release_max_s), release
         self.clock = clock or time.monotonic
         self.last_young = self.last_full = self.clock()
-        self.release_asked = None  # when a release was asked for and not yet done
         self.full_passes = 0
         self._thresholds = None
         self._report = bool(os.environ.get(ENV_GC_REPORT))
@@ -326,24 +313,14 @@ class IdleCollector:
             gc.set_threshold(*self._thresholds)
             self._thresholds = None
 
-    def release_soon(self):
-        """Ask for :attr:`release` at the next idle moment (a session was discarded)."""
-        if self.release_asked is None:
-            self.release_asked = self.clock()
-
     def tick(self) -> bool:
-        """Run the release or the full pass if due; whether it ran."""
+        """Run the full pass if it is due; whether it ran."""
         now = self.clock()
         since = now - self.last_full
         idle = now - self.last_young >= self.idle_s
-        if self.release_asked is not None and self.release is not None and (
-                idle or now - self.release_asked >= self.release_max_s):
-            self.release_asked = None
-            self.release()
-        elif not ((idle and since >= self.min_s) or since >= self.max_s):
+        if not ((idle and since >= self.min_s) or since >= self.max_s):
             return False
-        else:
-            gc.collect()
+        gc.collect()
         self.last_full = self.last_young = self.clock()  # the pass's own young collections
         self.full_passes += 1
         return True
@@ -430,8 +407,7 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
            if v is not None})
     print(f"owm_panel app at http://{address}:{server.port}/", flush=True)
     server.start()
-    global _COLLECTOR
-    _COLLECTOR = collector = IdleCollector(release=_release_memory)
+    collector = IdleCollector()
     collector.start()
     ticks = PeriodicCallback(collector.tick, 1000)
     server.io_loop.add_callback(ticks.start)
@@ -442,7 +418,6 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
     finally:
         ticks.stop()
         collector.stop()
-        _COLLECTOR = None
     return 0
 
 
