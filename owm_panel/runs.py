@@ -616,11 +616,12 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
             if sname:
                 sc.validate(source=f"{scenario.title}, site {sname}")
 
-    # the crash guard of every input file (metocean, bathymetry, RAOs) in one child process;
-    # each reader then raises, where it opens its file, from the cached result
-    metocean._probe_many([*(scenario.path(p) for p in scenario.metocean),
-                          scenario.path(scenario.bathymetry),
-                          *(sites[0][1].path(sites[0][1].vessel) for _, sites in units)])
+    # the crash guard of every input file in one child process, in the order they are opened
+    # (RAOs, metocean, bathymetry): each reader waits for its own file's result only, and
+    # raises, where it opens its file, from it
+    metocean._probe_many([*(sites[0][1].path(sites[0][1].vessel) for _, sites in units),
+                          *(scenario.path(p) for p in scenario.metocean),
+                          scenario.path(scenario.bathymetry)])
     # the RAO tables first: on a cluster their engines are built and sent to the workers
     # (~100 MB a vessel) in a thread while this one opens the metocean files; an error
     # reading or building them is raised where it always was, after the metocean checks
