@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import time
-import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -91,8 +90,24 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _listening(url: str) -> bool:
+    """Whether the server accepts connections. A TCP connection, not a page request: an HTTP
+    GET would open a session no browser ever shows (Bokeh discards it ~30 s later, collecting
+    garbage in the middle of the tests' timings), and the first browser page would not be
+    the server's first session, as it is when ``owm-panel serve`` opens the browser."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=5.0).close()
+    except OSError:
+        return False
+    return True
+
+
 def start_server(tmp_path: Path, *, how="owm-panel", args=(), timeout=90.0) -> AppServer:
-    """Start the app on a free loopback port and wait until it answers HTTP."""
+    """Start the app on a free loopback port and wait until it accepts connections."""
     log = tmp_path / f"server-{how}.log"
     # one line per full garbage collection of the server (the latency tests report them)
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "OWM_PANEL_GC_REPORT": "1"}
@@ -118,13 +133,8 @@ def start_server(tmp_path: Path, *, how="owm-panel", args=(), timeout=90.0) -> A
             url = m.group(1) if m else None
         else:
             url = f"http://127.0.0.1:{port}/main" if "Bokeh app running" in text else None
-        if url:
-            try:
-                with urllib.request.urlopen(url, timeout=timeout) as r:
-                    if r.status == 200:
-                        return AppServer(url=url, process=proc, log=log)
-            except OSError:
-                pass
+        if url and _listening(url):
+            return AppServer(url=url, process=proc, log=log)
         time.sleep(0.3)
     proc.kill()
     raise TimeoutError(f"server did not answer within {timeout} s: {log.read_text()}")
@@ -160,11 +170,27 @@ BOKEH_JS = r"""
     }
     return null;
   };
-  const figureOf = (src) => all().find(m => m.type == 'Figure' &&
-      m.renderers.some(r => r.data_source === src));
-  // the source a figure draws now (a redrawn plot may leave its old source in the document)
-  const source = (test) => all().find(m => m.type == 'ColumnDataSource' && test(m.data) &&
-      figureOf(m) !== undefined);
+  // The figures on the page: those with a view among the page's roots. (A replaced plot's
+  // models stay in the browser's document until BokehJS recomputes it, 30 s after the last
+  // patch: its recompute_timeout.)
+  const figures = () => {
+    const out = [];
+    for (const root of Bokeh.index.roots) {
+      for (const v of walk(root)) { if (v.model.type == 'Figure') out.push(v.model); }
+    }
+    return out;
+  };
+  const figureOf = (src) => figures().find(f => f.renderers.some(r => r.data_source === src));
+  // the source that a figure on the page draws now
+  const source = (test) => {
+    for (const f of figures()) {
+      for (const r of f.renderers) {
+        const s = r.data_source;
+        if (s && s.type == 'ColumnDataSource' && test(s.data)) return s;
+      }
+    }
+    return undefined;
+  };
   // Page coordinates of data point (x, y) of the figure that draws `src`.
   const pixel = (src, x, y) => {
     const v = viewOf(figureOf(src));
@@ -187,9 +213,10 @@ BOKEH_JS = r"""
     return nodes.map(n => n.textContent).join(' ').replace(/\s+/g, ' ').trim();
   };
   window.owm = {
-    all, source, pixel, text,
+    all, figures, source, pixel, text,
     grid: () => source(d => 'colour' in d && 'block' in d),
-    waypoints: () => all().find(m => m.type == 'PointDrawTool').renderers[0].data_source,
+    waypoints: () => figures().flatMap(f => f.toolbar.tools).find(
+        t => t.type == 'PointDrawTool').renderers[0].data_source,
     legs: () => source(d => 'lon1' in d && 'speed_kn' in d),
     track: () => source(d => 'lon1' in d && 'msi' in d),
     marks: () => source(d => 'what' in d),

@@ -416,8 +416,9 @@ def test_speed_adaptation_and_validation_views(offline_page, tmp_path):
     for q in ("bow_heave", "msi"):
         c = want[q]
         assert f"{c['bias']:+.3f}" in shown and f"{c['rmse']:.3f}" in shown
-    page.wait_for_function("() => owm.all().filter(m => m.type == 'ColumnDataSource' && "
-                           "'measured' in m.data && m.data.measured.length == 3).length == 2",
+    page.wait_for_function("() => owm.figures().filter(f => f.renderers.some(r => "
+                           "r.data_source && r.data_source.data.measured?.length == 3)"
+                           ").length == 2",
                            polling="raf")  # both scatter plots hold the three windows
     shot(page, ".owm-validation", "validation")
     bad = tmp_path / "bad_log.csv"
