@@ -8,6 +8,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -283,7 +284,45 @@ def _cmd_sample_data(args):
     return 0
 
 
+def _has_malloc_trim() -> bool:
+    """Whether the C library is glibc (it has ``malloc_trim``)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim  # noqa: B018  (the lookup is the test)
+    except (OSError, AttributeError):
+        return False
+    return True
+
+
+def restart_with_system_malloc():
+    """Run ``owm-panel serve`` again in this process with ``PYTHONMALLOC=malloc``, unless the
+    environment already chooses an allocator, or this is not the command line on glibc Linux.
+
+    Python's small-object allocator returns a 1 MiB arena to the system only when nothing in it
+    is alive; the few objects made while sessions were open that outlive them (the shared run
+    cache, lazily filled library caches) are spread over the arenas and pin them, so what the
+    sessions freed stays resident (measured with 8 sessions: 72 MB of empty pools kept for
+    0.1 MB of live objects). glibc's ``malloc_trim`` gives freed memory back page by page.
+    The allocator is chosen at interpreter start, hence the ``exec`` (same process id); the
+    command line calls this before it imports the app (Panel, HoloViews, Bokeh: ~2.5 s that the
+    ``exec`` would otherwise pay twice).
+    """
+    if (not _has_malloc_trim() or not sys.platform.startswith("linux") or not sys.executable
+            or os.environ.get("PYTHONMALLOC")):
+        return
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if not (Path(sys.argv[0]).name == "owm-panel"
+            or (spec is not None and spec.name == "owm_panel.cli")):
+        return  # serve() called from a program of its own: leave that process alone
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]],
+              {**os.environ, "PYTHONMALLOC": "malloc"})
+
+
 def _cmd_serve(args):
+    restart_with_system_malloc()
     from .app.main import serve
 
     return serve(args.scenario, port=args.port, address=args.address, show=not args.no_show,

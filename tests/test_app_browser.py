@@ -45,7 +45,9 @@ def reference():
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, browser):
+    t_command = time.perf_counter()
     server = start_server(tmp_path_factory.mktemp("browser"))
+    t_listening = time.perf_counter()
     context = browser.new_context(viewport={"width": 1600, "height": 1100},
                                   accept_downloads=True)
     blocked = watch_offline(context)
@@ -55,11 +57,13 @@ def app(tmp_path_factory, browser):
     page.set_default_timeout(TIMEOUT)
     page.goto(server.url)
     page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+    # from the command to the forecast's results in the page (the browser already running)
+    opened = (t_listening - t_command, time.perf_counter() - t_command)
     page.evaluate(BOKEH_JS)
     ARTIFACTS.mkdir(exist_ok=True)
     try:
         yield {"page": page, "blocked": blocked, "errors": errors, "server": server,
-               "timings": {}}
+               "timings": {"opened": opened}}
     finally:
         context.close()
         server.stop()
@@ -356,7 +360,10 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"{1000 * app['timings']['work'][0]:.0f} ms median of 4 (max "
             f"{1000 * app['timings']['work'][1]:.0f} ms; in order "
             f"{', '.join(f'{1000 * t:.0f}' for t in app['timings']['work'][2])} ms); "
-            f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+            f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; opening: "
+            f"`owm-panel serve` listening {app['timings']['opened'][0]:.1f} s after the "
+            f"command, the forecast's results in the page {app['timings']['opened'][1]:.1f} s "
+            "after it")
     passes = [int(m) for m in re.findall(r"owm_panel gc: full pass (\d+) ms",
                                          app["server"].log.read_text(encoding="utf-8"))]
     line += (f"; full garbage collections of the server so far (main.IdleCollector's, in idle "

@@ -532,3 +532,32 @@ def test_full_garbage_collections_wait_for_an_idle_server():
         gc.callbacks.remove(seen)
         collector.stop()
     assert gc.get_threshold() == before
+
+
+def test_a_data_folder_of_many_files_is_probed_in_one_child_process(tmp_path, monkeypatch):
+    """Listing a data folder checks every NetCDF-4 header in a child process (a corrupt one
+    would crash the server): one child for the whole folder, not one per file (a folder of
+    the 119 files of a 30-year hindcast took 20 s to list, and every session lists it)."""
+    import xarray as xr
+
+    from owm_panel import metocean
+
+    met = xr.open_dataset(SAMPLE_DIR / "horns_rev3_forecast.nc").isel(time=slice(0, 3)).load()
+    for i in range(12):
+        met.to_netcdf(tmp_path / f"met_{i:02d}.nc", format="NETCDF4")
+    xr.open_dataset(SAMPLE_DIR / "horns_rev3_bathymetry.nc").load().to_netcdf(
+        tmp_path / "depth.nc", format="NETCDF4")
+    children = []
+    real = metocean._probe_child
+
+    def counted(paths, report):
+        children.append(len(paths))
+        return real(paths, report)
+
+    monkeypatch.setattr(metocean, "_probe_child", counted)
+    kinds = DataFolder(tmp_path).catalogue()
+    ours = {k: sorted(label for label in v if label.startswith("data/")) for k, v in kinds.items()}
+    assert ours["metocean"] == [f"data/met_{i:02d}.nc" for i in range(12)]
+    assert ours["bathymetry"] == ["data/depth.nc"]
+    # the shipped samples were probed too (they are listed beside the data folder)
+    assert len(children) == 1 and children[0] >= 13

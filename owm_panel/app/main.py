@@ -30,7 +30,6 @@ import socket
 import sys
 import threading
 import weakref
-from pathlib import Path
 
 import numpy as np
 import panel as pn
@@ -57,6 +56,7 @@ from owm_panel.app.views import (
     WhyView,
     WindowsView,
 )
+from owm_panel.cli import restart_with_system_malloc
 from owm_panel.errors import ScenarioError
 
 __all__ = ["create_app", "serve"]
@@ -332,30 +332,6 @@ def _free_port(address: str) -> int:
         return s.getsockname()[1]
 
 
-def _restart_with_system_malloc():
-    """Run ``owm-panel serve`` again in this process with ``PYTHONMALLOC=malloc``, unless the
-    environment already chooses an allocator, or this is not the command line on glibc Linux.
-
-    Python's small-object allocator returns a 1 MiB arena to the system only when nothing in it
-    is alive; the few objects made while sessions were open that outlive them (the shared run
-    cache, lazily filled library caches) are spread over the arenas and pin them, so what the
-    sessions freed stays resident (measured with 8 sessions: 72 MB of empty pools kept for
-    0.1 MB of live objects). glibc's ``malloc_trim`` gives freed memory back page by page.
-    The allocator is chosen at interpreter start, hence the ``exec`` (same process id).
-    """
-    if (_MALLOC_TRIM is None or not sys.platform.startswith("linux") or not sys.executable
-            or os.environ.get("PYTHONMALLOC")):
-        return
-    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
-    if not (Path(sys.argv[0]).name == "owm-panel"
-            or (spec is not None and spec.name == "owm_panel.cli")):
-        return  # serve() called from a program of its own: leave that process alone
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]],
-              {**os.environ, "PYTHONMALLOC": "malloc"})
-
-
 def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data_dir=None,
           check_unused_sessions_ms=None, unused_session_lifetime_ms=None):
     """Serve the app until interrupted (``owm-panel serve``).
@@ -383,10 +359,10 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
     -----
     Started as ``owm-panel serve`` on Linux (glibc), the command first re-executes itself with
     ``PYTHONMALLOC=malloc``, so that the memory of discarded sessions goes back to the system
-    (:func:`_restart_with_system_malloc`); a ``PYTHONMALLOC`` already in the environment (e.g.
-    ``PYTHONMALLOC=pymalloc``) is kept as it is.
+    (:func:`owm_panel.cli.restart_with_system_malloc`); a ``PYTHONMALLOC`` already in the
+    environment (e.g. ``PYTHONMALLOC=pymalloc``) is kept as it is.
     """
-    _restart_with_system_malloc()
+    restart_with_system_malloc()  # already done by the command line, before its imports
     # Fail early, in the terminal, on a scenario or folder that cannot be opened.
     first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     if first.error:
