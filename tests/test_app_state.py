@@ -561,3 +561,61 @@ def test_a_data_folder_of_many_files_is_probed_in_one_child_process(tmp_path, mo
     assert ours["bathymetry"] == ["data/depth.nc"]
     # the shipped samples were probed too (they are listed beside the data folder)
     assert len(children) == 1 and children[0] >= 13
+
+
+def test_a_plan_another_session_is_running_waits_for_that_run(data_dir, monkeypatch):
+    """Two sessions opening the same plan at once (the server's warm-up run and the first
+    page): one runs it, the other shows the same results without computing them again; a run
+    that fails leaves the waiting session to run the plan itself."""
+    import threading
+
+    from owm_panel.app import state as state_module
+    from owm_panel.app.state import _RUNS
+
+    calls, release = [], threading.Event()
+    real = state_module.compute
+
+    def slow(scenario, **kw):
+        calls.append(threading.current_thread().name)
+        release.wait(30)  # both sessions are in run() before the first one computes
+        return real(scenario, **kw)
+
+    monkeypatch.setattr(state_module, "compute", slow)
+    plan = data_dir / "plan.toml"
+
+    async def both():
+        a = PlanState(data_dir=data_dir, scenario_path=plan)
+        b = PlanState(data_dir=data_dir, scenario_path=plan)
+        first = asyncio.create_task(a.run())
+        await asyncio.sleep(0.05)
+        second = asyncio.create_task(b.run())
+        await asyncio.sleep(0.05)
+        waiting = b.status
+        release.set()
+        return a, b, await first, await second, waiting
+
+    _RUNS.clear()
+    a, b, ok_a, ok_b, waiting = finish(both())
+    assert ok_a and ok_b and a.error == b.error == ""
+    assert len(calls) == 1 and waiting == "running… (the same plan, for another session)"
+    assert a._run is b._run  # one run's results, shown by both
+    assert a.summary() == b.summary()
+
+    # the run being waited for fails: the waiting session runs the plan itself
+    failures = []
+
+    def failing_once(scenario, **kw):
+        calls.append("again")
+        if not failures:
+            failures.append(1)
+            release.wait(30)
+            raise DataFileError("metocean file 'x.nc': broken; expected an intact file")
+        return real(scenario, **kw)
+
+    monkeypatch.setattr(state_module, "compute", failing_once)
+    calls.clear()
+    release.clear()
+    _RUNS.clear()
+    a, b, ok_a, ok_b, waiting = finish(both())
+    assert not ok_a and "broken" in a.error
+    assert ok_b and b.error == "" and b._run is not None and len(calls) == 2

@@ -26,6 +26,7 @@ from __future__ import annotations
 import ast
 import asyncio
 import collections
+import concurrent.futures
 import contextlib
 import itertools
 import json
@@ -441,13 +442,44 @@ def _plan_shape(out: RunOutput) -> tuple:
 
 class _RunCache:
     """The last few runs, shared by the sessions of a server: a plan that another session
-    already ran opens without physics. Keyed on the scenario's TOML text and the identity
-    (path, size, mtime) of every file it reads; run outputs are never modified."""
+    already ran opens without physics, and one that another session is running waits for
+    that run (:meth:`claim`) instead of computing it again beside it (the server's warm-up
+    run and the first page, which would otherwise share the cores). Keyed on the scenario's
+    TOML text and the identity (path, size, mtime) of every file it reads; run outputs are
+    never modified."""
 
     def __init__(self, size=4):
         self.size = size
         self._items: collections.OrderedDict = collections.OrderedDict()
+        self._flights: dict = {}  # key → concurrent.futures.Future of the run in flight
         self._lock = threading.Lock()
+
+    def claim(self, scenario, folder):
+        """``(future, mine)``: the future of the run of this plan in flight, and whether the
+        caller is to run it (then it must call :meth:`land` with the outcome) or to wait for
+        it. A plan whose files cannot be keyed is always the caller's."""
+        key = self._key(scenario, folder)
+        if key is None:
+            return None, True
+        with self._lock:
+            flight = self._flights.get(key)
+            if flight is not None:
+                return flight, False
+            flight = self._flights[key] = concurrent.futures.Future()
+            return flight, True
+
+    def land(self, flight, scenario, folder, out=None) -> None:
+        """End a run: cache ``out`` (None: the run failed, the waiters run it themselves)
+        and release the waiters of ``flight`` (None: a run nobody could wait for)."""
+        if out is not None:
+            self.put(scenario, folder, out)
+        if flight is None:
+            return
+        with self._lock:
+            for k, f in list(self._flights.items()):
+                if f is flight:
+                    del self._flights[k]
+        flight.set_result(out)
 
     @staticmethod
     def _key(scenario: Scenario, folder: DataFolder):
@@ -860,8 +892,13 @@ class PlanState(param.Parameterized):
                     return self._fail(exc)
                 reuse = None if self._grid_dirty or self._run is None else self._run.grid
                 self._grid_dirty = False  # a grid input changed during the run sets it again
-                out, memo = _RUNS.get(snap, self.folder), None
+                out, memo, flight = _RUNS.get(snap, self.folder), None, None
                 if out is None:
+                    flight, mine = _RUNS.claim(snap, self.folder)
+                    if not mine:  # another session runs this very plan: wait for it
+                        self.status = "running… (the same plan, for another session)"
+                        out, flight = await asyncio.wrap_future(flight), None
+                if out is None:  # nobody else runs it (or that run failed): run it here
                     self.status = "running…"
                     memo = state_memo(snap)
                     try:
@@ -870,7 +907,8 @@ class PlanState(param.Parameterized):
                     except OwmError as exc:
                         self._grid_dirty = self._grid_dirty or reuse is None
                         return self._fail(exc)
-                    _RUNS.put(snap, self.folder, out)
+                    finally:  # also on a failure: then the waiters run it themselves
+                        _RUNS.land(flight, snap, self.folder, out)
                 fresh = self._settle(snap, out, generation=generation,
                                      grid_kept=reuse is not None)
                 if fresh and memo is not None:
