@@ -272,7 +272,7 @@ def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page
     page = offline_page
     box = page.locator(".owm-operation-hours input")
     hours = float(box.input_value())
-    in_page = []
+    in_page, pressed = [], []
     for value in (hours - 0.5, hours, hours - 0.5, hours):
         page.wait_for_function("() => (owm.text('.owm-status') || '').includes('simulated')",
                                timeout=TIMEOUT)
@@ -282,6 +282,7 @@ def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page
         before = page.evaluate(f"() => Array.from({SPANS}.data.time_end)")
         box.fill(f"{value:g}")
         page.evaluate(WORK_TIMER)
+        pressed.append(time.time())  # [Unix s] to compare with the server's gc lines
         box.press("Enter")
         page.wait_for_function(f"old => Array.from({SPANS}.data.time_end).join() !== old.join()",
                                arg=before, timeout=TIMEOUT, polling="raf")
@@ -292,7 +293,7 @@ def test_a_work_duration_change_moves_the_sail_in_of_the_trip_shown(offline_page
         assert starts[2] > ends[1]
         in_page.append(page.evaluate("() => window.owmWork.data - window.owmWork.enter") / 1e3)
     page.locator(".owm-status p", has_text="states new").wait_for()
-    app["timings"]["work"] = (float(np.median(in_page)), max(in_page), in_page)
+    app["timings"]["work"] = (float(np.median(in_page)), max(in_page), in_page, pressed)
 
 
 def test_download_the_windows_csv(offline_page):
@@ -364,11 +365,18 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"`owm-panel serve` listening {app['timings']['opened'][0]:.1f} s after the "
             f"command, the forecast's results in the page {app['timings']['opened'][1]:.1f} s "
             "after it")
-    passes = [int(m) for m in re.findall(r"owm_panel gc: full pass (\d+) ms",
-                                         app["server"].log.read_text(encoding="utf-8"))]
+    passes = [(int(ms), float(end)) for ms, end in re.findall(
+        r"owm_panel gc: full pass (\d+) ms, ended at ([\d.]+)",
+        app["server"].log.read_text(encoding="utf-8"))]
+    # the work-duration steps that overlapped one of those passes (the step's wall-clock
+    # interval against the pass's, with 50 ms of slack for the clocks' readings)
+    _, _, steps, pressed = app["timings"]["work"]
+    met = [i + 1 for i, (t, dt) in enumerate(zip(pressed, steps, strict=True))
+           if any(end - ms / 1000 - 0.05 < t + dt and end + 0.05 > t for ms, end in passes)]
     line += (f"; full garbage collections of the server so far (main.IdleCollector's, in idle "
              f"moments, and Bokeh's when it discards a session): {len(passes)} "
-             f"({', '.join(map(str, passes))} ms)")
+             f"({', '.join(str(ms) for ms, _ in passes)} ms); work-duration steps that met "
+             f"one: {', '.join(map(str, met)) or 'none'}")
     (ARTIFACTS / "app_latency.txt").write_text(line + "\n", encoding="utf-8")
     print(line)
 

@@ -77,8 +77,11 @@ WARM_SPEED = 22.0
 #: Waypoint 1 moved onto the land north of the inlet: refused by the run (crosses land).
 LAND_ROW, LAND_LAT = 1, 55.469
 #: After closing: wait at least / at most this long for the server to discard the sessions
-#: and the memory to settle (stable within 2 MB over 5 s) [s].
-SETTLE_MIN_S, SETTLE_MAX_S = 12, 45
+#: (its last memory line says no session is alive) and the memory to settle (stable within
+#: 2 MB over 5 s) [s]. Each discard costs the server a full garbage collection (~1 s with 20
+#: sessions' objects on a loaded CI machine), so 20 discards can take longer than the 5 s of
+#: stable memory that used to end the wait (the sessions then counted as not freed).
+SETTLE_MIN_S, SETTLE_MAX_S = 12, 120
 #: Second wave of sessions after the first has closed, and how much it may grow the server
 #: (see the module docstring) [MB].
 N_SECOND_WAVE, WAVE_GROWTH_MB = 5, 30.0
@@ -215,13 +218,17 @@ def report_after(server, count, timeout=30.0) -> dict:
 
 
 def settle(server) -> list:
-    """RSS samples [MB] once a second until the server has discarded the closed sessions and
-    its memory is stable (within 2 MB over 5 s)."""
+    """RSS samples [MB] once a second until the server has discarded the closed sessions
+    (its last memory line counts no live session) and its memory is stable (within 2 MB over
+    5 s), or :data:`SETTLE_MAX_S` has passed (the test then finds the sessions alive)."""
     after = []
     for _ in range(SETTLE_MAX_S):
         time.sleep(1.0)
         after.append(server.rss_mb())
-        if len(after) >= SETTLE_MIN_S and max(after[-5:]) - min(after[-5:]) < 2.0:
+        reports = memory_reports(server)
+        freed = bool(reports) and reports[-1]["live"] == 0
+        if (freed and len(after) >= SETTLE_MIN_S
+                and max(after[-5:]) - min(after[-5:]) < 2.0):
             break
     return after
 
