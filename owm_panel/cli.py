@@ -284,15 +284,14 @@ def _cmd_sample_data(args):
     return 0
 
 
-def _has_malloc_trim() -> bool:
-    """Whether the C library is glibc (it has ``malloc_trim``)."""
+def libc_malloc_trim():
+    """glibc's ``malloc_trim`` (gives freed heap back to the system), or None elsewhere."""
     import ctypes
 
     try:
-        ctypes.CDLL("libc.so.6").malloc_trim  # noqa: B018  (the lookup is the test)
-    except (OSError, AttributeError):
-        return False
-    return True
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc
+        return None
 
 
 def restart_with_system_malloc():
@@ -308,7 +307,7 @@ def restart_with_system_malloc():
     command line calls this before it imports the app (Panel, HoloViews, Bokeh: ~2.5 s that the
     ``exec`` would otherwise pay twice).
     """
-    if (not _has_malloc_trim() or not sys.platform.startswith("linux") or not sys.executable
+    if (libc_malloc_trim() is None or not sys.platform.startswith("linux") or not sys.executable
             or os.environ.get("PYTHONMALLOC")):
         return
     spec = getattr(sys.modules.get("__main__"), "__spec__", None)

@@ -78,6 +78,7 @@ __all__ = [
     "land_crossings",
     "open_bathymetry",
     "open_metocean",
+    "probe_many",
     "probe_netcdf",
     "read_cmems",
     "read_era5",
@@ -410,7 +411,7 @@ def _probe_child(paths: list[str], report) -> int:
 
 #: Guards :data:`_PROBED` and :data:`_PENDING`; notified as results arrive.
 _PROBE_LOCK = threading.Condition()
-#: File states a probe in a background thread is about to report (:func:`_probe_many`).
+#: File states a probe in a background thread is about to report (:func:`probe_many`).
 _PENDING: set[tuple] = set()
 
 
@@ -478,11 +479,18 @@ def _probe_key(path: Path) -> tuple | None:
     return (str(path.resolve()), st.st_size, st.st_mtime_ns)
 
 
-def _probe_many(paths) -> None:
+def probe_many(paths) -> None:
     """Start probing every NetCDF-4 file of ``paths`` not probed yet, in one child process
     in the background, for :func:`probe_netcdf` (which waits for its file's result and
     raises, file by file, where it is called): the files are opened as the child reaches
-    them, not once it has read every header (0.9 s for 119 files)."""
+    them, not once it has read every header (0.9 s for 119 files).
+
+    Parameters
+    ----------
+    paths : iterable of str or path-like
+        Files of any kind: those without an HDF5 (NetCDF-4) signature, or missing, are
+        skipped (the readers name them).
+    """
     _probe_all([k for k in (_probe_key(Path(p)) for p in paths) if k is not None], wait=False)
 
 
@@ -1416,7 +1424,7 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
 
     # the crash guard of every NetCDF file in one child process, not one per file (the
     # readers then find the results cached and raise, in the order of the files)
-    _probe_many([p for p in paths if p.suffix.lower() not in (".csv", ".txt")])
+    probe_many([p for p in paths if p.suffix.lower() not in (".csv", ".txt")])
     opened = [(path, _read_metocean(path, format, chunks)) for path in paths]
 
     # files per group in time order; the first group whose files do not join stops here, and

@@ -619,7 +619,7 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     # the crash guard of every input file in one child process, in the order they are opened
     # (RAOs, metocean, bathymetry): each reader waits for its own file's result only, and
     # raises, where it opens its file, from it
-    metocean._probe_many([*(sites[0][1].path(sites[0][1].vessel) for _, sites in units),
+    metocean.probe_many([*(sites[0][1].path(sites[0][1].vessel) for _, sites in units),
                           *(scenario.path(p) for p in scenario.metocean),
                           scenario.path(scenario.bathymetry)])
     # the RAO tables first: on a cluster their engines are built and sent to the workers

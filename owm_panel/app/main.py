@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import ctypes
 import gc
 import os
 import socket
@@ -56,7 +55,7 @@ from owm_panel.app.views import (
     WhyView,
     WindowsView,
 )
-from owm_panel.cli import restart_with_system_malloc
+from owm_panel.cli import libc_malloc_trim, restart_with_system_malloc
 from owm_panel.errors import ScenarioError
 
 __all__ = ["create_app", "serve"]
@@ -157,14 +156,7 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     return page
 
 
-def _malloc_trim():
-    try:
-        return ctypes.CDLL("libc.so.6").malloc_trim
-    except (OSError, AttributeError):  # not glibc
-        return None
-
-
-_MALLOC_TRIM = _malloc_trim()
+_MALLOC_TRIM = libc_malloc_trim()
 
 
 def _release_memory():

@@ -200,7 +200,7 @@ class DataFolder:
         data = self.files(tuple(set(_VESSEL_SUFFIXES) | set(_DATA_SUFFIXES)))
         # every header's crash guard in one child process, not one child per file (~0.2 s
         # each: a folder of 119 hindcast files took 20 s to list); each file waits for its own
-        metocean._probe_many([p for p in data if p.suffix.lower() not in (".csv", ".re1")])
+        metocean.probe_many(data)  # files without an HDF5 signature need no probe
         for p in data:
             st = p.stat()
             kind = _file_kind(str(p), st.st_size, st.st_mtime_ns)
