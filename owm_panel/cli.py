@@ -322,6 +322,10 @@ def restart_with_system_malloc():
 
 def _cmd_serve(args):
     restart_with_system_malloc()
+    # the opening plan's warm-up run (no Panel needed) runs while Panel & co. are imported
+    from .app.state import start_warm_up
+
+    start_warm_up(args.scenario, data_dir=args.data_dir)
     from .app.main import serve
 
     return serve(args.scenario, port=args.port, address=args.address, show=not args.no_show,

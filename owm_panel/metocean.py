@@ -50,8 +50,6 @@ from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 
-import dask
-import dask.array
 import numpy as np
 import pandas as pd
 import xarray as xr
@@ -1243,9 +1241,12 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
     for item in [*items, None]:
         nbytes = 0 if item is None else item[3].nbytes
         if batch and (item is None or size + nbytes > _VALID_BATCH):
-            # threads in this process: never a distributed default scheduler's workers
-            values = dask.compute(*[it[3].data for it in batch], scheduler="threads",
-                                  optimize_graph=False)
+            values = [it[3].data for it in batch]
+            if any(_is_dask(v) for v in values):
+                import dask
+
+                # threads in this process: never a distributed default scheduler's workers
+                values = dask.compute(*values, scheduler="threads", optimize_graph=False)
             for it, v in zip(batch, values, strict=True):
                 reduce(it, v)
             batch, size = [], 0
@@ -1254,6 +1255,8 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
         if nbytes > _VALID_BATCH:  # too big to hold: reduced blockwise by dask
             other = [d for d in item[3].dims if d != "time"]
             valid = item[3].notnull().any(dim=other) if other else item[3].notnull()
+            import dask
+
             with dask.config.set(scheduler="threads"):
                 found[item[:3]] = np.asarray(valid.values, dtype=bool)
             continue
@@ -1288,6 +1291,12 @@ def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
     return parts
 
 
+def _is_dask(array) -> bool:
+    """Whether an array is lazy (dask), without importing dask: files opened eagerly (the
+    forecast, the app's samples) never need it, and its import costs ~0.45 s of a start."""
+    return hasattr(array, "__dask_graph__")
+
+
 def _join_in_time(datasets: Sequence[xr.Dataset]) -> xr.Dataset:
     """``xarray.concat(datasets, dim="time")`` of datasets already checked to share their
     variables, dims and grid (:func:`_sort_parts`): each variable's arrays are joined directly
@@ -1311,9 +1320,12 @@ def _join_in_time(datasets: Sequence[xr.Dataset]) -> xr.Dataset:
         var = first.variables[v]
         arrays = [d.variables[v].data for d in datasets]
         axis = var.dims.index("time")
-        lazy = any(isinstance(a, dask.array.Array) for a in arrays)
-        joined = (dask.array.concatenate(arrays, axis=axis) if lazy
-                  else np.concatenate(arrays, axis=axis))
+        if any(_is_dask(a) for a in arrays):
+            import dask.array
+
+            joined = dask.array.concatenate(arrays, axis=axis)
+        else:
+            joined = np.concatenate(arrays, axis=axis)
         variables[v] = xr.Variable(var.dims, joined, var.attrs, encoding=var.encoding)
     time = first.variables["time"]
     coords = {k: first.variables[k] for k in first.coords if k != "time"}

@@ -57,9 +57,14 @@ def app(tmp_path_factory, browser):
     page.set_default_timeout(TIMEOUT)
     page.goto(server.url)
     page.locator(".owm-summary p", has_text="departures feasible").wait_for()
-    # from the command to the forecast's results in the page (the browser already running)
-    opened = (t_listening - t_command, time.perf_counter() - t_command)
+    t_results = time.perf_counter()
     page.evaluate(BOKEH_JS)
+    # the trip plot joins the page once it is shown (main.create_app): its first panel drawn
+    page.wait_for_function("() => owm.source(d => 'bow_heave' in d) !== undefined",
+                           polling="raf")
+    # from the command to the forecast's results in the page (the browser already running),
+    # and to the trip plot below them
+    opened = (t_listening - t_command, t_results - t_command, time.perf_counter() - t_command)
     ARTIFACTS.mkdir(exist_ok=True)
     try:
         yield {"page": page, "blocked": blocked, "errors": errors, "server": server,
@@ -364,7 +369,7 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; opening: "
             f"`owm-panel serve` listening {app['timings']['opened'][0]:.1f} s after the "
             f"command, the forecast's results in the page {app['timings']['opened'][1]:.1f} s "
-            "after it")
+            f"after it, the trip plot below them {app['timings']['opened'][2]:.1f} s")
     passes = [(int(ms), float(end)) for ms, end in re.findall(
         r"owm_panel gc: full pass (\d+) ms, ended at ([\d.]+)",
         app["server"].log.read_text(encoding="utf-8"))]

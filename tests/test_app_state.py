@@ -29,7 +29,7 @@ from owm_panel.app.state import (
     PlanState,
 )
 from owm_panel.constants import KNOT
-from owm_panel.errors import DataFileError
+from owm_panel.errors import DataFileError, ScenarioError
 from owm_panel.scenario import Scenario, load_results
 
 FORECAST = tomllib.loads(DEFAULT_SCENARIO.read_text(encoding="utf-8"))
@@ -619,3 +619,45 @@ def test_a_plan_another_session_is_running_waits_for_that_run(data_dir, monkeypa
     a, b, ok_a, ok_b, waiting = finish(both())
     assert not ok_a and "broken" in a.error
     assert ok_b and b.error == "" and b._run is not None and len(calls) == 2
+
+
+def test_a_server_s_first_page_waits_for_the_warm_up_run_and_opens_with_its_results(
+        data_dir, monkeypatch):
+    """``owm-panel serve`` simulates its opening plan once in a thread of its own
+    (``start_warm_up``, before Panel is imported); a session opening meanwhile waits for that
+    run, at most ``wait_s``, and shows its results without computing them again, so that the
+    first page is drawn once. A scenario that cannot be opened stops the command at once."""
+    import threading
+
+    from owm_panel.app import state as state_module
+    from owm_panel.app.state import _RUNS, start_warm_up
+
+    calls, release = [], threading.Event()
+    real = state_module.compute
+
+    def slow(scenario, **kw):
+        calls.append(threading.current_thread().name)
+        release.wait(30)
+        return real(scenario, **kw)
+
+    monkeypatch.setattr(state_module, "compute", slow)
+    monkeypatch.setattr(state_module, "_WARM_UP", {})
+    _RUNS.clear()
+    plan = data_dir / "plan.toml"
+    done = start_warm_up(plan, data_dir=data_dir)
+    assert start_warm_up(plan, data_dir=data_dir) is done  # one warm-up per server
+
+    early = PlanState(data_dir=data_dir, scenario_path=plan)
+    assert early.run_cached(wait_s=0.2) is False and not done.done()  # waited, then gave up
+    release.set()
+    page = PlanState(data_dir=data_dir, scenario_path=plan)
+    assert page.run_cached(wait_s=30.0) is True and done.done()
+    assert len(calls) == 1  # computed once, by the warm-up
+    assert not page.stale and page.error == ""
+    expected = Scenario.from_toml(plan).run().trips  # the plan run in this test's thread
+    np.testing.assert_array_equal(page.last_run.trips["msi"].values, expected["msi"].values)
+
+    bad = data_dir / "broken.toml"
+    bad.write_text("[route\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"broken\.toml"):
+        start_warm_up(bad, data_dir=data_dir)

@@ -22,12 +22,10 @@ server prints one line after each discarded session::
 from __future__ import annotations
 
 import argparse
-import asyncio
 import gc
 import os
 import socket
 import sys
-import threading
 import weakref
 
 import numpy as np
@@ -38,10 +36,12 @@ from owm_panel.app.state import (
     _RUNS,
     MAX_LOG_BYTES,
     MAX_UPLOAD_BYTES,
+    WARM_UP_WAIT_S,
     AdaptationState,
     PlanState,
     RouteChoiceState,
     ValidationState,
+    start_warm_up,
 )
 from owm_panel.app.views import (
     AdaptationView,
@@ -56,7 +56,6 @@ from owm_panel.app.views import (
     WindowsView,
 )
 from owm_panel.cli import libc_malloc_trim, restart_with_system_malloc
-from owm_panel.errors import ScenarioError
 
 __all__ = ["create_app", "serve"]
 
@@ -112,8 +111,10 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     _SESSION_STATES.add(state)
     # One render per change: hold the document's events and model graph during updates.
     state.batch = lambda *, structural=False: pn.io.hold(freeze=structural)
-    # A plan another session already ran is drawn with its results from the start.
-    state.run_cached()
+    # A plan another session already ran is drawn with its results from the start; a
+    # server's first page waits for the warm-up run (blocking the server's loop only then).
+    served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+    state.run_cached(wait_s=WARM_UP_WAIT_S if served else 0.0)
     controls = Controls(state)
     adaptation = AdaptationState(state)
     routes, validation = RouteChoiceState(state), ValidationState(state)
@@ -125,10 +126,17 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
         # none: the header's spinner restyles itself on and off around every callback (two
         # theme passes, ~10 ms of each limit change); runs show the progress bar and status
         busy_indicator=None)
+    trip = TripView(state)
+    # Served, the trip plot (below the fold; ~45 % of the page's Bokeh models, ~0.8 s of the
+    # server's page and as much of the browser's drawing) joins the page once it is shown,
+    # so that the results above it appear that much sooner.
+    trip_slot = pn.Column(trip if not served else pn.pane.Markdown(
+        "### Trip\nDrawing the selected trip…", css_classes=["owm-trip-pending"]),
+        sizing_mode="stretch_width")
     plan = pn.Column(
         pn.Row(pn.Column(MapView(state), WhyView(state), width=700),
                WindowsView(state), sizing_mode="stretch_width"),
-        TripView(state), sizing_mode="stretch_width")
+        trip_slot, sizing_mode="stretch_width")
     # dynamic: only the visible tab is in the page, so every update touches fewer models
     page.main.append(pn.Tabs(("Plan", plan), ("Comparison with Hs thresholds",
                                                ComparisonView(state)),
@@ -145,8 +153,11 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
         if state.auto_run:
             pn.state.execute(state.run)
 
-    served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+    def show_trip():
+        trip_slot.objects = [trip]
+
     if served:  # outside a server (a notebook, a test) runs are started explicitly
+        pn.state.onload(show_trip)
         state.param.watch(auto_run, ["generation"])
         if state.stale:
             pn.state.onload(first_run)
@@ -355,13 +366,9 @@ def serve(scenario_path=None, *, port=5006, address="127.0.0.1", show=True, data
     environment (e.g. ``PYTHONMALLOC=pymalloc``) is kept as it is.
     """
     restart_with_system_malloc()  # already done by the command line, before its imports
-    # Fail early, in the terminal, on a scenario or folder that cannot be opened.
-    first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
-    if first.error:
-        raise ScenarioError(first.error)
-    # Simulate the opening plan once in the background: sessions then open with its results.
-    threading.Thread(target=lambda: asyncio.run(first.run()), name="owm-panel-warm-up",
-                     daemon=True).start()
+    # Fails early, in the terminal, on a scenario or folder that cannot be opened; simulates
+    # the opening plan once in the background (the command line started it already).
+    start_warm_up(scenario_path, data_dir=data_dir)
     port = _free_port(address) if not port else int(port)
     origins = [f"{address}:{port}"] + ([f"localhost:{port}", f"127.0.0.1:{port}"]
                                        if address in ("127.0.0.1", "localhost") else [])

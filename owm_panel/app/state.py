@@ -67,6 +67,7 @@ __all__ = [
     "MAX_UPLOAD_BYTES",
     "SAMPLE_DIR",
     "TRIP_PARAMETERS",
+    "WARM_UP_WAIT_S",
     "AdaptationState",
     "DataFolder",
     "PlanState",
@@ -81,7 +82,9 @@ __all__ = [
     "live_grid",
     "read_coastline",
     "read_log_upload",
+    "start_warm_up",
     "validate_log",
+    "wait_for_warm_up",
 ]
 
 
@@ -523,6 +526,69 @@ class _RunCache:
 
 
 _RUNS = _RunCache()
+
+#: The server's warm-up run (:func:`start_warm_up`): its arguments and a future that ends
+#: with it, whatever its outcome.
+_WARM_UP: dict = {}
+_WARM_UP_LOCK = threading.Lock()
+#: Longest a server's first page waits for the warm-up run before it is drawn without
+#: results (they follow when the run lands). [s]
+WARM_UP_WAIT_S = 10.0
+
+
+def start_warm_up(scenario_path=None, *, data_dir=None) -> concurrent.futures.Future:
+    """Simulate a server's opening plan once, in a thread of its own, so that its sessions
+    open with the results (:meth:`PlanState.run_cached`).
+
+    ``owm-panel serve`` starts it before it imports Panel, HoloViews and Bokeh: the forecast
+    (~1.3 s in a fresh process) then runs while they are imported (~2.5 s) instead of beside
+    the building of the first page. A second call with the same arguments returns the first
+    call's future.
+
+    Returns
+    -------
+    concurrent.futures.Future
+        Done when the run has ended (its result is None; an error is the run's to report).
+
+    Raises
+    ------
+    ScenarioError
+        If the scenario or the data folder cannot be opened (said in the terminal, before
+        the server starts).
+    """
+    key = (None if scenario_path is None else str(scenario_path),
+           None if data_dir is None else str(data_dir))
+    with _WARM_UP_LOCK:
+        if _WARM_UP.get("key") == key:
+            return _WARM_UP["future"]
+        first = PlanState(data_dir=data_dir, scenario_path=scenario_path)
+        if first.error:
+            raise ScenarioError(first.error)
+        done = concurrent.futures.Future()
+
+        def work():
+            try:
+                asyncio.run(first.run())
+            finally:
+                done.set_result(None)
+
+        _WARM_UP.update(key=key, future=done)
+        threading.Thread(target=work, name="owm-panel-warm-up", daemon=True).start()
+        return done
+
+
+def wait_for_warm_up(timeout: float) -> bool:
+    """Wait, at most ``timeout`` [s], until the server's warm-up run has ended; whether it
+    has (True when there is none). The run is in a thread of its own and never waits for the
+    server's event loop, so the loop may block on it."""
+    future = _WARM_UP.get("future")
+    if future is None:
+        return True
+    try:
+        future.result(timeout=timeout)
+    except concurrent.futures.TimeoutError:
+        return False
+    return True
 
 _MEMOS: collections.OrderedDict = collections.OrderedDict()
 _MEMOS_LOCK = threading.Lock()
@@ -968,9 +1034,16 @@ class PlanState(param.Parameterized):
         self._settle(snap, out, generation=generation, grid_kept=True)
         return snap, memo
 
-    def run_cached(self) -> bool:
+    def run_cached(self, *, wait_s: float = 0.0) -> bool:
         """Take the current plan's results from the shared cache of runs, if a session already
-        computed them (no thread, no physics); returns whether it did."""
+        computed them (no thread, no physics); returns whether it did.
+
+        With ``wait_s`` > 0 it first waits, at most that long [s], for the server's warm-up
+        run (:func:`start_warm_up`) to end: a server's first page is then built once, with
+        the results, instead of empty and again when they arrive (~4 s more in the browser).
+        """
+        if wait_s > 0:
+            wait_for_warm_up(wait_s)
         try:
             self.folder.check_scenario(self.scenario, source=self.scenario.title)
             out = _RUNS.get(self.snapshot(), self.folder)
