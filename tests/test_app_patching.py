@@ -208,3 +208,46 @@ def test_a_new_trip_is_sent_to_the_drawn_trip_plot_and_map(monkeypatch):
     plan.scenario.msi_sail_out_limit = 80.0
     (_, msi_range), = trip_view._ranges[1].ranges
     assert msi_range.end == pytest.approx(80.0 + 0.1 * (80.0 - msi_range.start) / 1.1, rel=1e-6)
+
+
+def test_a_limit_change_sends_new_texts_and_no_stylesheets():
+    """The summary, the "why" line and the trip's title follow a limit change with their
+    new text alone: no stylesheet of any pane changes (Panel 1.9 re-sent a text pane's
+    stylesheets on a session's first change, with three it had not had, and the browser
+    took ~2.3 s to restyle the page)."""
+    from bokeh.models import ImportedStyleSheet
+    from panel.io.resources import LOCAL_DIST
+    from panel.io.state import set_curdoc
+
+    from owm_panel.app import main
+
+    doc = Document()
+    doc._template_variables["dist_url"] = LOCAL_DIST  # as main._local_stylesheets serves it
+    with set_curdoc(doc):
+        page = main.create_app()
+        page.server_doc(doc)
+    plan = page.app_state
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, plan.run()).result()
+    texts = {c: next(m for m in doc.models if c in (getattr(m, "css_classes", None) or []))
+             for c in ("owm-summary", "owm-why")}
+    before = {c: m.text for c, m in texts.items()}
+    events = []
+    doc.on_change(events.append)
+    with set_curdoc(doc):
+        plan.scenario.msi_sail_out_limit = 12.0
+    changed = {(e.model.id, e.attr) for e in events if hasattr(e, "attr")}
+    assert not [c for c in changed if c[1] == "stylesheets"]
+    assert all(texts[c].text != before[c] for c in texts)
+    feasible = int(plan.evaluated["feasible"].values.sum())
+    assert f"{feasible} of {plan.evaluated.sizes['trip']} departures feasible" in html_text(
+        texts["owm-summary"].text)
+    assert not any(isinstance(m, ImportedStyleSheet) and "bootstrap.min.css" in str(m.url)
+                   for c in texts.values() for m in c.stylesheets)
+
+
+def html_text(text: str) -> str:
+    import html
+    import re
+
+    return re.sub(r"<[^>]+>", "", html.unescape(text))

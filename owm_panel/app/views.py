@@ -85,6 +85,22 @@ def _weak_hook(method):
     return hook
 
 
+class Markdown(pn.pane.Markdown):
+    """A Markdown pane whose new text is sent alone when its object changes.
+
+    Panel 1.9 re-sends every property of an HTML pane when its object changes, stylesheets
+    included, and the first such update of a session adds three of the template's
+    stylesheets (``bootstrap.min.css`` among them) that the pane's first drawing did not
+    have: new models in the pane's shadow root, and the browser spent ~2.3 s restyling the
+    page on a session's first limit change (later ones: ~70 ms). The pane's other properties
+    still follow their parameters as usual. (Tied to the pinned Panel 1.9: ``_update`` is the
+    hook Panel calls for a changed object of a pane it updates in place.)
+    """
+
+    def _update(self, ref, model) -> None:
+        model.update(**self._process_param_change({"object": self.object}))
+
+
 class _LiveSources:
     """The Bokeh data sources of the plots drawn from one element, captured by a HoloViews
     hook, so that new values for the same glyph are sent as new columns.
@@ -293,9 +309,9 @@ class WindowsView(pn.viewable.Viewer):
         self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
         st.param.watch(self._on_change, ["grid", "verdict"])
-        summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
+        summary = Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
-        legend = pn.pane.Markdown(
+        legend = Markdown(
             f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
             f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
             f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker at "
@@ -418,7 +434,7 @@ class TripView(pn.viewable.Viewer):
             pointer = hv.streams.PointerX(source=dmap)
             pointer.add_subscriber(self._on_pointer)
             self._pointers.append((dmap, pointer))
-        title = pn.pane.Markdown(pn.bind(self._title, st.param.verdict),
+        title = Markdown(pn.bind(self._title, st.param.verdict),
                                  css_classes=["owm-trip-title"], sizing_mode="stretch_width")
         plot = pn.pane.HoloViews(hv.Layout(self._dmaps).cols(1), sizing_mode="stretch_width",
                                  linked_axes=False, css_classes=["owm-trip-plot"])
@@ -498,7 +514,7 @@ class WhyView(pn.viewable.Viewer):
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
         self.state = state
-        self._pane = pn.pane.Markdown(pn.bind(self._text, state.param.verdict),
+        self._pane = Markdown(pn.bind(self._text, state.param.verdict),
                                       css_classes=["owm-why"], sizing_mode="stretch_width")
 
     @staticmethod
@@ -531,7 +547,7 @@ class ComparisonView(pn.viewable.Viewer):
         prob = hv.DynamicMap(pn.bind(lambda c: plots.probability_plot(c.get("probability")),
                                      st.param.comparison))
         self._layout = pn.Column(
-            pn.pane.Markdown(pn.bind(self._text, st.param.comparison),
+            Markdown(pn.bind(self._text, st.param.comparison),
                              css_classes=["owm-calibration"], sizing_mode="stretch_width"),
             pn.pane.HoloViews(bars, linked_axes=False, sizing_mode="stretch_width",
                               css_classes=["owm-figure11"]),
@@ -591,7 +607,7 @@ class Controls(pn.viewable.Viewer):
         self._upload = upload
         data = pn.Card(
             w.Select.from_param(st.param.scenario_file, css_classes=["owm-scenario"]),
-            pn.pane.Markdown("Or open a scenario file:", margin=(0, 10)), upload,
+            Markdown("Or open a scenario file:", margin=(0, 10)), upload,
             w.MultiSelect.from_param(st.param.metocean_files, size=3),
             w.Select.from_param(st.param.bathymetry_file),
             w.Select.from_param(st.param.vessel_file),
@@ -610,7 +626,7 @@ class Controls(pn.viewable.Viewer):
         self._table.param.watch(self._on_table, ["value"])
         sc.param.watch(self._on_route, ["route_out"])
         route = pn.Card(
-            pn.pane.Markdown("Waypoints Port → Site; the speed is that of the leg starting at "
+            Markdown("Waypoints Port → Site; the speed is that of the leg starting at "
                              "the point. Edit here or drag the points on the map.",
                              margin=(0, 10)),
             self._table,
@@ -635,7 +651,7 @@ class Controls(pn.viewable.Viewer):
                                     css_classes=["owm-rung-spacing"]),
             w.IntInput.from_param(sc.param.rungs, name="Rungs the bow may cover",
                                   css_classes=["owm-rungs"]),
-            pn.pane.Markdown(pn.bind(lambda *_: f"**{st.bow_heave_limit_text()}**",
+            Markdown(pn.bind(lambda *_: f"**{st.bow_heave_limit_text()}**",
                                      sc.param.rungs, sc.param.rung_spacing),
                              css_classes=["owm-bow-limit"]),
             title="Boat landing and ladder")
@@ -647,7 +663,7 @@ class Controls(pn.viewable.Viewer):
                                     step=1, css_classes=["owm-msi-in"]),
             w.Checkbox.from_param(sc.param.require_sail_in, name="The sail-in limit counts"),
             w.Select.from_param(sc.param.msi_measure, name="MSI acceleration measure"),
-            pn.pane.Markdown(_MSI_NOTE, styles={"font-size": "0.85em"}),
+            Markdown(_MSI_NOTE, styles={"font-size": "0.85em"}),
             w.Select.from_param(sc.param.msi_point, name="MSI evaluated at"),
             title="Seasickness (MSI)")
 
@@ -663,7 +679,7 @@ class Controls(pn.viewable.Viewer):
             pn.Row(self._button, w.Checkbox.from_param(st.param.auto_run)),
             w.Progress(value=st.param.progress, max=100, active=st.param.running,
                        sizing_mode="stretch_width", css_classes=["owm-progress"]),
-            pn.pane.Markdown(pn.bind(self._status, st.param.status, st.param.stale,
+            Markdown(pn.bind(self._status, st.param.status, st.param.stale,
                                      st.param.running), css_classes=["owm-status"]),
             pn.pane.Alert(st.param.error, alert_type="danger", css_classes=["owm-error"],
                           visible=pn.bind(bool, st.param.error), sizing_mode="stretch_width"),
@@ -840,7 +856,7 @@ class AdaptationView(pn.viewable.Viewer):
                                 disabled=state.param.running, css_classes=["owm-adapt-apply"])
         self._button.on_click(self._on_apply)
         self._layout = pn.Card(
-            pn.pane.Markdown("The skipper slows down (never below the floor) while the comfort "
+            Markdown("The skipper slows down (never below the floor) while the comfort "
                              "target would be exceeded; later arrivals mean later returns.",
                              margin=(0, 10)),
             w.Checkbox.from_param(ad.param.enabled, css_classes=["owm-adapt-enabled"]),
@@ -850,7 +866,7 @@ class AdaptationView(pn.viewable.Viewer):
             w.CheckBoxGroup.from_param(ad.param.phases, inline=True,
                                        css_classes=["owm-adapt-phases"]),
             self._button,
-            pn.pane.Markdown(pn.bind(self._text, ad.param.summary),
+            Markdown(pn.bind(self._text, ad.param.summary),
                              css_classes=["owm-adapt-summary"], sizing_mode="stretch_width"),
             title="Speed adaptation", sizing_mode="stretch_width", css_classes=["owm-adapt"])
 
@@ -892,16 +908,16 @@ class RouteChoiceView(pn.viewable.Viewer):
         routes.param.watch(self._on_result, ["result"])
         available = pn.bind(lambda *_: routes.available, sc.param.route_alternatives)
         self._layout = pn.Column(
-            pn.pane.Markdown(pn.bind(self._intro, sc.param.route_alternatives),
+            Markdown(pn.bind(self._intro, sc.param.route_alternatives),
                              css_classes=["owm-routes-intro"], sizing_mode="stretch_width"),
             pn.Row(w.Select.from_param(routes.param.criterion, width=200), self._button,
                    visible=available),
-            pn.pane.Markdown(pn.bind(self._note, routes.param.note), css_classes=[
+            Markdown(pn.bind(self._note, routes.param.note), css_classes=[
                 "owm-routes-note"]),
             pn.pane.Alert(routes.param.error, alert_type="danger",
                           visible=pn.bind(bool, routes.param.error),
                           css_classes=["owm-routes-error"], sizing_mode="stretch_width"),
-            pn.pane.Markdown(pn.bind(self._summary, routes.param.result),
+            Markdown(pn.bind(self._summary, routes.param.result),
                              css_classes=["owm-routes-summary"], sizing_mode="stretch_width"),
             self._table, css_classes=["owm-routes"], sizing_mode="stretch_width")
 
@@ -958,7 +974,7 @@ class ValidationView(pn.viewable.Viewer):
                                     linked_axes=False, css_classes=[f"owm-validation-{q}"])
                   for q in ("bow_heave", "msi")]
         self._layout = pn.Column(
-            pn.pane.Markdown(
+            Markdown(
                 "### Validation against measured motions\nUpload a motion log: "
                 "`time,lon,lat,heave_m,roll_deg,pitch_deg` CSV (heave up, roll starboard "
                 "down, pitch bow down) or NMEA text. It is cut into windows and each window's "
@@ -971,7 +987,7 @@ class ValidationView(pn.viewable.Viewer):
             pn.pane.Alert(va.param.error, alert_type="danger",
                           visible=pn.bind(bool, va.param.error),
                           css_classes=["owm-log-error"], sizing_mode="stretch_width"),
-            pn.pane.Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
+            Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
                              css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
             pn.Row(*plots_), css_classes=["owm-validation"], sizing_mode="stretch_width")
 
