@@ -521,13 +521,30 @@ def probe_netcdf(path, *, kind: str = "metocean") -> None:
         raise DataFileError(message)
 
 
+def _chunk_as_stored(ds: xr.Dataset, chunks: dict, path: Path) -> xr.Dataset:
+    """``ds`` (opened lazily, no dask) in dask blocks of about ``chunks["time"]`` records: the
+    nearest whole number (≥ 1) of the file's own chunks along time. A block that cut a stored
+    chunk would read and decompress it twice (and xarray warns of it, once per file)."""
+    from dask.base import tokenize
+
+    want = int(chunks["time"])
+    stored = [v.encoding.get("preferred_chunks", {}).get("time") for v in ds.variables.values()
+              if "time" in v.dims]
+    stored = max((int(n) for n in stored if n), default=0)
+    aligned = dict(chunks, time=max(round(want / stored), 1) * stored if stored else want)
+    # named after the file and its version, as xarray.open_dataset names its blocks
+    return ds.chunk(aligned, token=tokenize(str(path), path.stat().st_mtime_ns, aligned))
+
+
 def _open_netcdf(path, *, chunks=None, kind="metocean") -> xr.Dataset:
     path = Path(path)
     if not path.is_file():
         raise DataFileError(f"{kind} file '{path}': no such file")
     try:
         probe_netcdf(path, kind=kind)
-        return xr.open_dataset(path, chunks=chunks)
+        if not chunks or "time" not in chunks:
+            return xr.open_dataset(path, chunks=chunks)
+        return _chunk_as_stored(xr.open_dataset(path), chunks, path)
     except UnopenableNetCDFError as exc:
         raise _fail(path, f"cannot be read as NetCDF ({exc.reason}); expected a NetCDF file",
                     kind=kind) from None

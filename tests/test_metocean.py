@@ -704,3 +704,24 @@ def test_land_crossings_and_route_checks(tmp_path, rng):
     with pytest.raises(CoverageError, match=r"scenario period 2018-11-18T00:00 – "
                                             r"2018-11-19T00:00 is not covered"):  # fmt: skip
         metocean.check_period(ds, "2018-11-18", "2018-11-19")
+
+
+def test_lazy_blocks_are_whole_chunks_of_the_file():
+    """Opened lazily, each dask block holds whole chunks of the file along time (the nearest
+    number to the blocks asked for), so that no block reads and decompresses a stored chunk
+    twice and xarray has nothing to warn of (``owm-panel run --chunk-days 30`` printed its
+    warning: 32 days asked, 31-day chunks stored); the values are those of an eager open."""
+    import warnings
+
+    path = Path(__file__).resolve().parents[1] / "sample_data" / "horns_rev3_hindcast.nc"
+    with netCDF4.Dataset(path) as nc:
+        stored = nc.variables["hs_sea"].chunking()[0]
+    assert stored == 744  # the sample script writes 31 days a chunk
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # xarray's warning of blocks that cut stored chunks
+        lazy = metocean.open_metocean(path, chunks={"time": 24 * 32})
+        more = metocean.open_metocean(path, chunks={"time": 24 * 70})
+    assert isinstance(lazy["hs_sea"].data, dask.array.Array)
+    assert set(lazy["hs_sea"].chunks[0][:-1]) == {744}
+    assert set(more["hs_sea"].chunks[0][:-1]) == {2 * 744}
+    xr.testing.assert_identical(lazy.load(), metocean.open_metocean(path))
