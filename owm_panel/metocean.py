@@ -57,7 +57,7 @@ from scipy import integrate
 
 from . import grids, spectra
 from .constants import KNOT
-from .errors import CoverageError, DataFileError, InputError, RouteError
+from .errors import CoverageError, DataFileError, InputError, OwmError, RouteError
 from .nomenclature import NOMENCLATURE, set_attributes
 from .route import GEOD
 
@@ -514,8 +514,8 @@ def probe_netcdf(path, *, kind: str = "metocean") -> None:
         if found is None:
             continue
         what, why = found
-        message = f"{kind} file '{p.name}': cannot be read as NetCDF ({why}); expected an " + (
-            "intact NetCDF file" if what == "bad" else "a NetCDF file")
+        message = f"{kind} file '{p.name}': cannot be read as NetCDF ({why}); expected " + (
+            "an intact NetCDF file" if what == "bad" else "a NetCDF file")
         if what == "open":
             raise UnopenableNetCDFError(message, reason=why)
         raise DataFileError(message)
@@ -1284,6 +1284,83 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
             for name, datasets in groups.items()}
 
 
+def _file_masks(ds: xr.Dataset) -> dict[tuple[str, str], np.ndarray]:
+    """Per (group, primary variable) of one file's groups, a boolean per time stamp: the
+    variable has a value somewhere at that time (:func:`_valid_times` for one file, in this
+    process's own scheduler)."""
+    import dask
+
+    out = {}
+    for name, variables in GROUPS.items():
+        if not all(v in ds for v in variables):
+            continue
+        for var in _PRIMARY[name]:
+            da = ds[var]
+            axis = da.dims.index("time")
+            if da.nbytes > _VALID_BATCH:  # too big to hold: reduced blockwise
+                other = [d for d in da.dims if d != "time"]
+                valid = da.notnull().any(dim=other) if other else da.notnull()
+                out[name, var] = np.asarray(valid.compute(scheduler="sync").values, dtype=bool)
+            else:
+                (values,) = dask.compute(da.data, scheduler="sync")
+                out[name, var] = _valid_mask(np.asarray(values), axis)
+    return out
+
+
+def _read_file_task(item):
+    """One file of :func:`open_metocean` with ``map_files``, where the call runs: ``(dataset
+    or the reader's error, masks or the error finding them)``. ``item`` carries the probe
+    results of this machine for the file, so that no child process probes it again."""
+    path, format, chunks, probed = item
+    with _PROBE_LOCK:
+        _PROBED.update(probed)
+    try:
+        ds = _read_metocean(path, format, chunks)
+    except OwmError as exc:
+        return exc, None
+    try:
+        return ds, _file_masks(ds)
+    except Exception as exc:  # raised where the masks of every file are found
+        return ds, exc
+
+
+def _read_mapped(paths: list[Path], format, chunks, map_files):
+    """The files of :func:`open_metocean` read by ``map_files``: ``(opened, masks by file)``,
+    errors raised in the order a read here would meet them."""
+    keys = {p: _probe_key(p) for p in paths if p.suffix.lower() not in (".csv", ".txt")}
+    results = _probe_all([k for k in keys.values() if k is not None])
+    intact = []
+    for p in paths:  # up to the first file the probe refused (never opened anywhere)
+        if keys.get(p) is not None and results[keys[p]] is not None:
+            break
+        intact.append(p)
+    done = list(map_files(_read_file_task,
+                          [(p, format, chunks, {keys[p]: None} if keys.get(p) else {})
+                           for p in intact])) if intact else []
+    opened, masks = [], {}
+    for p, (ds, found) in zip(intact, done, strict=True):
+        if isinstance(ds, Exception):
+            raise ds
+        opened.append((p, ds))
+        masks[p] = found
+    if len(intact) < len(paths):
+        # the reader raises the probe's finding in its words, without opening the file
+        _read_metocean(paths[len(intact)], format, chunks)
+    return opened, masks
+
+
+def _join_masks(groups: Mapping[str, list[tuple[Path, xr.Dataset]]], masks: dict):
+    """:func:`_valid_times` from masks found per file (:func:`_file_masks`)."""
+    out = {}
+    for name, parts in groups.items():
+        for p, _ in parts:
+            if isinstance(masks[p], Exception):
+                raise masks[p]
+        out[name] = {var: np.concatenate([masks[p][name, var] for p, _ in parts])
+                     for var in _PRIMARY[name]}
+    return out
+
+
 def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
     """The files that supply one group in time order, checked to join in time: no overlap, the
     same grid."""
@@ -1381,7 +1458,7 @@ def _check_gaps(times, valid, files, paths, variable: str, max_gap: pd.Timedelta
 
 
 def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_GAP, fill=None,
-                  chunks=None) -> xr.Dataset:  # fmt: skip
+                  chunks=None, map_files=None) -> xr.Dataset:  # fmt: skip
     """Open one or several metocean files as one standard metocean dataset.
 
     Parameters
@@ -1405,6 +1482,13 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
         Without it a missing group is an error: no data never becomes a number silently.
     chunks : dict, optional
         Passed to :func:`xarray.open_dataset` (dask) for files too big for memory.
+    map_files : callable, optional
+        ``map_files(function, items)``: a list of ``function(item)`` computed elsewhere, e.g.
+        on the workers of a Dask cluster that see these files
+        (``lambda f, items: client.gather(client.map(f, items))``). Each file is then read,
+        and its primary variables' valid times found, by one call (in parallel); the
+        headers are still probed here first, and only intact files are handed out. The
+        dataset, and any error, are those of a read in this process.
 
     Returns
     -------
@@ -1454,7 +1538,10 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
     # the crash guard of every NetCDF file in one child process, not one per file (the
     # readers then find the results cached and raise, in the order of the files)
     probe_many([p for p in paths if p.suffix.lower() not in (".csv", ".txt")])
-    opened = [(path, _read_metocean(path, format, chunks)) for path in paths]
+    if map_files is None:
+        opened, file_masks = [(path, _read_metocean(path, format, chunks)) for path in paths], None
+    else:
+        opened, file_masks = _read_mapped(paths, format, chunks, map_files)
 
     # files per group in time order; the first group whose files do not join stops here, and
     # its error is raised after the gaps of the groups before it were checked (as one by one)
@@ -1469,9 +1556,13 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
         except DataFileError as exc:
             joined.append((name, exc))
             break
-    # the valid time stamps of every group, all files read in one pass
-    masks = _valid_times({name: [d for _, d in parts] for name, parts in joined
-                          if not isinstance(parts, Exception)})
+    # the valid time stamps of every group, all files read in one pass (or found per file
+    # where they were read)
+    kept_groups = {name: parts for name, parts in joined if not isinstance(parts, Exception)}
+    if file_masks is None:
+        masks = _valid_times({name: [d for _, d in parts] for name, parts in kept_groups.items()})
+    else:
+        masks = _join_masks(kept_groups, file_masks)
     groups = {}
     for name, parts in joined:
         if isinstance(parts, Exception):

@@ -25,6 +25,7 @@ vessel keeps the layout of :meth:`Scenario.run`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -227,8 +228,11 @@ def _copy(scenario: Scenario, **changes) -> Scenario:
 # --------------------------------------------------------------------------------------------
 
 
-def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31):
+def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
     """Metocean opened lazily (dask, ``chunk_hours`` per block), bathymetry loaded.
+
+    ``map_files``: read the metocean files elsewhere (:func:`owm_panel.metocean.open_metocean`),
+    e.g. on the workers of a cluster that see them.
 
     Returns
     -------
@@ -237,7 +241,7 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31):
     """
     paths = [scenario.path(p) for p in scenario.metocean]
     met = metocean.open_metocean(paths if len(paths) > 1 else paths[0],
-                                 chunks={"time": int(chunk_hours)})
+                                 chunks={"time": int(chunk_hours)}, map_files=map_files)
     # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
     # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files); variable by
     # variable, as culling costs layers × keys (119 files: 1.2 s for the dataset, 0.4 s so)
@@ -465,15 +469,20 @@ def _task(job, units, met, bathy, engines, options):
     return job.index, _run_chunk(job, units, met, bathy, engines, **options)
 
 
-def _task_files(job, units, met, bathy, engines, options, period, parts):
+def _task_files(job, units, met, bathy, engines, options, period, parts, *, guard=True):
     """A task on a worker that sees the client's files: it reads its own slab of the (lazy)
     metocean dataset and writes its own part; the result goes back too (a few hundred kB),
-    so that the client joins it without reading the part again."""
+    so that the client joins it without reading the part again.
+
+    ``guard``: the worker runs several tasks at once (threads). ``met`` came pickled: its
+    arrays hold locks of their own, not this process's HDF5 lock, which a part written by
+    another thread of this worker holds (HDF5 is not thread-safe), so the slab is read
+    holding that lock too. A worker of one thread needs no guard, and must not take it when
+    it opened the files itself (:func:`_run_checked`): its arrays then hold this very
+    lock, which is not reentrant."""
     from xarray.backends.locks import HDF5_LOCK
 
-    # ``met`` came pickled: its arrays hold locks of their own, not this process's HDF5 lock,
-    # which a part written by another thread of this worker holds (HDF5 is not thread-safe)
-    with HDF5_LOCK:
+    with HDF5_LOCK if guard else contextlib.nullcontext():
         slab = _slab(met, *period)
     result = _run_chunk(job, units, slab, bathy, engines, **options)
     _store(parts, job.index, result)
@@ -687,9 +696,21 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     """:func:`run_chunked` once the RAO tables are read (``raos``: by vessel, or the error
     reading them, raised after the metocean checks); ``engines`` is the future of
     :func:`_engines_soon` on a cluster, else ``None`` (built here)."""
+    # A cluster already up whose workers see these files and run one task at a time reads
+    # them (each file's reading and valid times, in parallel; ~90 % of opening 119 files),
+    # while this process probes their headers first and then merges and checks them: the
+    # same dataset, the same errors.
+    map_files = None
+    if client is not None and (not isinstance(client, Future) or client.done()):
+        ready = _resolve(client)
+        if (shared_files if shared_files is not None else _is_local(ready)) and (
+                _single_threaded(ready)):
+            def map_files(function, items):
+                return ready.gather(ready.map(function, items, pure=False))
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
-        met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31))
+        met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
+                                 map_files=map_files)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -857,6 +878,12 @@ def close_cluster(client, cluster) -> None:
             thing.close()
 
 
+def _single_threaded(client) -> bool:
+    """Whether every worker runs one task at a time (one thread)."""
+    workers = client.scheduler_info().get("workers", {})
+    return bool(workers) and all(w.get("nthreads", 1) == 1 for w in workers.values())
+
+
 def _is_local(client) -> bool:
     """Whether every worker runs on this machine (then it sees the same files)."""
     import socket
@@ -892,6 +919,7 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
     try:
         engines = scattered["engines"]
         workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        single = _single_threaded(client)
         window = 2 * workers
         pending = list(todo)
         futures = as_completed(loop=client.loop)  # this client: it need not be the default
@@ -904,7 +932,8 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                 slab = None
                 f = client.submit(_task_files, job, shared["units"], shared["met"],
                                   shared["bathy"], engines, shared["options"],
-                                  _period(scenario, job), parts, key=key, pure=False)
+                                  _period(scenario, job), parts, guard=not single, key=key,
+                                  pure=False)
             else:
                 slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
                 f = client.submit(_task, job, shared["units"], slab, shared["bathy"], engines,

@@ -435,3 +435,45 @@ def test_cluster_started_in_a_thread(serial, tmp_path):
         runs.close_cluster(client, cluster)
     assert_same_file(reference, out)
     assert cluster.result().status.name == "closed"
+
+
+def test_files_read_on_the_cluster_give_the_same_dataset_and_errors(client, tmp_path):
+    """With a cluster whose workers see the files, each metocean file is read, and its valid
+    times found, on a worker (``open_metocean(map_files=…)``, as ``run_chunked`` does): the
+    dataset and every error are those of a read in this process."""
+    from owm_panel import metocean
+
+    def on_cluster(function, items):
+        return client.gather(client.map(function, items, pure=False))
+
+    with xr.open_dataset(SAMPLES / "horns_rev3_hindcast.nc") as met:
+        months = [met.sel(time=slice(f"2018-{m:02d}", f"2018-{m:02d}")) for m in (10, 11, 12)]
+        paths = []
+        for i, month in enumerate(months):
+            paths.append(tmp_path / f"met_{i}.nc")
+            month.to_netcdf(paths[-1])
+        gappy = months[1].copy(deep=True)
+        gappy["hs_sea"][100:120] = np.nan  # 20 h without waves: longer than max_gap
+        gappy.to_netcdf(tmp_path / "gappy.nc")
+        months[1].isel(time=slice(0, 48)).to_netcdf(tmp_path / "overlap.nc")
+    (tmp_path / "not_netcdf.nc").write_text("not a netcdf file")
+    (tmp_path / "corrupt.nc").write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(4096))
+    before = sum(client.run(lambda: len(metocean._PROBED)).values())
+
+    here = metocean.open_metocean(paths, chunks={"time": 744})
+    there = metocean.open_metocean(paths, chunks={"time": 744}, map_files=on_cluster)
+    xr.testing.assert_identical(here, there)
+    xr.testing.assert_identical(here.load(), there.load())
+    # the workers read the files (each was given this process's probe result of its file)
+    assert sum(client.run(lambda: len(metocean._PROBED)).values()) - before == len(paths)
+
+    for files, match in (
+            ([paths[0], tmp_path / "gappy.nc", paths[2]], r"gap"),
+            ([paths[0], tmp_path / "overlap.nc", paths[1]], r"both give waves"),
+            ([paths[0], tmp_path / "not_netcdf.nc", tmp_path / "corrupt.nc"], r"not_netcdf"),
+            ([paths[0], tmp_path / "corrupt.nc", tmp_path / "not_netcdf.nc"], r"corrupt\.nc")):
+        with pytest.raises(DataFileError, match=match) as local:
+            metocean.open_metocean(files)
+        with pytest.raises(DataFileError, match=match) as mapped:
+            metocean.open_metocean(files, map_files=on_cluster)
+        assert str(mapped.value) == str(local.value)
