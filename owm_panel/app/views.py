@@ -310,7 +310,7 @@ class WindowsView(pn.viewable.Viewer):
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
         st.param.watch(self._on_change, ["grid", "verdict"])
         summary = Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
-                                   css_classes=["owm-summary"], sizing_mode="stretch_width")
+                           css_classes=["owm-summary"], sizing_mode="stretch_width")
         legend = Markdown(
             f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
             f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
@@ -435,7 +435,7 @@ class TripView(pn.viewable.Viewer):
             pointer.add_subscriber(self._on_pointer)
             self._pointers.append((dmap, pointer))
         title = Markdown(pn.bind(self._title, st.param.verdict),
-                                 css_classes=["owm-trip-title"], sizing_mode="stretch_width")
+                         css_classes=["owm-trip-title"], sizing_mode="stretch_width")
         plot = pn.pane.HoloViews(hv.Layout(self._dmaps).cols(1), sizing_mode="stretch_width",
                                  linked_axes=False, css_classes=["owm-trip-plot"])
         self._layout = pn.Column(title, plot, css_classes=["owm-trip"],
@@ -515,7 +515,7 @@ class WhyView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         self._pane = Markdown(pn.bind(self._text, state.param.verdict),
-                                      css_classes=["owm-why"], sizing_mode="stretch_width")
+                              css_classes=["owm-why"], sizing_mode="stretch_width")
 
     @staticmethod
     def _text(verdict):
@@ -548,7 +548,7 @@ class ComparisonView(pn.viewable.Viewer):
                                      st.param.comparison))
         self._layout = pn.Column(
             Markdown(pn.bind(self._text, st.param.comparison),
-                             css_classes=["owm-calibration"], sizing_mode="stretch_width"),
+                     css_classes=["owm-calibration"], sizing_mode="stretch_width"),
             pn.pane.HoloViews(bars, linked_axes=False, sizing_mode="stretch_width",
                               css_classes=["owm-figure11"]),
             pn.pane.HoloViews(monthly, linked_axes=False, sizing_mode="stretch_width",
@@ -627,8 +627,8 @@ class Controls(pn.viewable.Viewer):
         sc.param.watch(self._on_route, ["route_out"])
         route = pn.Card(
             Markdown("Waypoints Port → Site; the speed is that of the leg starting at "
-                             "the point. Edit here or drag the points on the map.",
-                             margin=(0, 10)),
+                     "the point. Edit here or drag the points on the map.",
+                     margin=(0, 10)),
             self._table,
             w.FloatInput.from_param(sc.param.back_speed_kn, name="Speed back on the same track "
                                     "[kn]", step=0.5),
@@ -653,7 +653,7 @@ class Controls(pn.viewable.Viewer):
                                   css_classes=["owm-rungs"]),
             Markdown(pn.bind(lambda *_: f"**{st.bow_heave_limit_text()}**",
                                      sc.param.rungs, sc.param.rung_spacing),
-                             css_classes=["owm-bow-limit"]),
+                     css_classes=["owm-bow-limit"]),
             title="Boat landing and ladder")
 
         comfort = pn.Card(
@@ -857,8 +857,8 @@ class AdaptationView(pn.viewable.Viewer):
         self._button.on_click(self._on_apply)
         self._layout = pn.Card(
             Markdown("The skipper slows down (never below the floor) while the comfort "
-                             "target would be exceeded; later arrivals mean later returns.",
-                             margin=(0, 10)),
+                     "target would be exceeded; later arrivals mean later returns.",
+                     margin=(0, 10)),
             w.Checkbox.from_param(ad.param.enabled, css_classes=["owm-adapt-enabled"]),
             w.Select.from_param(ad.param.measure, css_classes=["owm-adapt-measure"]),
             w.FloatInput.from_param(ad.param.target, css_classes=["owm-adapt-target"]),
@@ -867,7 +867,7 @@ class AdaptationView(pn.viewable.Viewer):
                                        css_classes=["owm-adapt-phases"]),
             self._button,
             Markdown(pn.bind(self._text, ad.param.summary),
-                             css_classes=["owm-adapt-summary"], sizing_mode="stretch_width"),
+                     css_classes=["owm-adapt-summary"], sizing_mode="stretch_width"),
             title="Speed adaptation", sizing_mode="stretch_width", css_classes=["owm-adapt"])
 
     async def _on_apply(self, event):
@@ -909,7 +909,7 @@ class RouteChoiceView(pn.viewable.Viewer):
         available = pn.bind(lambda *_: routes.available, sc.param.route_alternatives)
         self._layout = pn.Column(
             Markdown(pn.bind(self._intro, sc.param.route_alternatives),
-                             css_classes=["owm-routes-intro"], sizing_mode="stretch_width"),
+                     css_classes=["owm-routes-intro"], sizing_mode="stretch_width"),
             pn.Row(w.Select.from_param(routes.param.criterion, width=200), self._button,
                    visible=available),
             Markdown(pn.bind(self._note, routes.param.note), css_classes=[
@@ -918,7 +918,7 @@ class RouteChoiceView(pn.viewable.Viewer):
                           visible=pn.bind(bool, routes.param.error),
                           css_classes=["owm-routes-error"], sizing_mode="stretch_width"),
             Markdown(pn.bind(self._summary, routes.param.result),
-                             css_classes=["owm-routes-summary"], sizing_mode="stretch_width"),
+                     css_classes=["owm-routes-summary"], sizing_mode="stretch_width"),
             self._table, css_classes=["owm-routes"], sizing_mode="stretch_width")
 
     async def _on_run(self, event):
@@ -988,7 +988,7 @@ class ValidationView(pn.viewable.Viewer):
                           visible=pn.bind(bool, va.param.error),
                           css_classes=["owm-log-error"], sizing_mode="stretch_width"),
             Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
-                             css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
+                     css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
             pn.Row(*plots_), css_classes=["owm-validation"], sizing_mode="stretch_width")
 
     async def _on_upload(self, event):
