@@ -39,8 +39,15 @@ TIMEOUT = 90_000  # [ms] a loaded CI machine builds a page slowly
 
 @pytest.fixture(scope="module")
 def reference():
-    """The default plan run in this process."""
-    return Scenario.from_toml(DEFAULT_SCENARIO).run()
+    """The default plan run in this process (its time, in the latency line: how fast this
+    machine was then; these machines are shared)."""
+    t0 = time.perf_counter()
+    res = Scenario.from_toml(DEFAULT_SCENARIO).run()
+    REFERENCE_SECONDS.append(time.perf_counter() - t0)
+    return res
+
+
+REFERENCE_SECONDS = []
 
 
 @pytest.fixture(scope="module")
@@ -350,7 +357,7 @@ def test_malformed_upload_is_shown_and_the_session_keeps_working(offline_page, t
     wait_change(page, "owm.column(owm.grid(), 'colour')", colours)
 
 
-def test_comparison_view_and_latencies(offline_page, app):
+def test_comparison_view_and_latencies(offline_page, app, reference):
     page = offline_page
     page.locator(".owm-tabs .bk-tab", has_text="Comparison").click()
     page.locator(".owm-calibration p", has_text="Hs sail-out").wait_for()
@@ -369,7 +376,9 @@ def test_comparison_view_and_latencies(offline_page, app):
             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; opening: "
             f"`owm-panel serve` listening {app['timings']['opened'][0]:.1f} s after the "
             f"command, the forecast's results in the page {app['timings']['opened'][1]:.1f} s "
-            f"after it, the trip plot below them {app['timings']['opened'][2]:.1f} s")
+            f"after it, the trip plot below them {app['timings']['opened'][2]:.1f} s; the "
+            f"forecast's first simulation in the test process {REFERENCE_SECONDS[0]:.2f} s "
+            "(this machine's speed at the time)")
     passes = [(int(ms), float(end)) for ms, end in re.findall(
         r"owm_panel gc: full pass (\d+) ms, ended at ([\d.]+)",
         app["server"].log.read_text(encoding="utf-8"))]
