@@ -5,7 +5,8 @@ Prints, in one run: the time to open the 119 files of the 30-year hindcast
 on one core for the shipped 6-month hindcast and the 30-year synthetic hindcast (7 departures a
 day, ≈ 75,000 trips), the cost per trip (slope of a linear fit of the run time against the
 number of trips over 0.5, 5 and 30 years), the peak memory (RSS) of each run, and the speed-up
-of a 2-worker LocalCluster over one process on 5 years (and 30 years), with the CPU seconds of
+of a 2-worker LocalCluster over one process on 5 years (and 30 years): each cluster run between
+two single-process runs, against their mean (the machine's speed drifts), with the CPU seconds of
 the workers and the client (what the speed-up on 2 idle cores would be, whatever else runs).
 The cluster is started before the clock; ``owm-panel run --dask local:N`` starts it while the
 inputs open (``runs.start_local_cluster``).
@@ -168,13 +169,25 @@ def main(argv=None):
               f"core {'met' if ok_c else 'MISSED'}, < 2 GiB {'met' if ok_m else 'MISSED'}")
 
     for case in ("5 years",) + (() if args.quick else ("30 years",)):
-        one = rows[case] if case in rows else spawn(case, chunk_days=args.chunk_days)
-        two = spawn(case, workers=2, chunk_days=args.chunk_days)
-        speedup = one["seconds"] / two["seconds"]
+        # the machine's speed drifts (shared hosts: 1.5× from one minute to the next): each
+        # cluster run between two single-process runs, against their mean, twice
+        ones = [spawn(case, chunk_days=args.chunk_days)]
+        twos, ratios = [], []
+        for _ in range(2):
+            twos.append(spawn(case, workers=2, chunk_days=args.chunk_days))
+            ones.append(spawn(case, chunk_days=args.chunk_days))
+            ratios.append(0.5 * (ones[-2]["seconds"] + ones[-1]["seconds"])
+                          / twos[-1]["seconds"])
+        two = min(twos, key=lambda r: r["seconds"])
+        one = {"cpu": float(np.mean([r["cpu"] for r in ones])),
+               "seconds": float(np.mean([r["seconds"] for r in ones]))}
+        walls_one = " / ".join(f"{r['seconds']:.1f}" for r in ones)
+        walls_two = " / ".join(f"{r['seconds']:.1f}" for r in twos)
         print(f"LocalCluster, 2 worker processes, {case} ({two['trips']} trips): "
-              f"{two['seconds']:.1f} s vs {one['seconds']:.1f} s in one process = "
-              f"{speedup:.2f}× wall (target ≥ 1.7×); client peak RSS {two['rss_mib']:.0f} MiB; "
-              f"load average {two['load']:.2f} before it")
+              f"{' and '.join(f'{r:.2f}×' for r in ratios)} wall (target ≥ 1.7×), each run "
+              f"against the mean of the single-process runs before and after it (one process "
+              f"{walls_one} s, cluster {walls_two} s); client peak RSS "
+              f"{two['rss_mib']:.0f} MiB; load average {two['load']:.2f} before it")
         # CPU accounting, independent of what else runs: the work each process did
         busiest = max(two["workers_cpu"])
         lo, hi = one["cpu"] / (busiest + two["cpu"]), one["cpu"] / max(busiest, two["cpu"])

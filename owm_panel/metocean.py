@@ -1290,20 +1290,30 @@ def _file_masks(ds: xr.Dataset) -> dict[tuple[str, str], np.ndarray]:
     process's own scheduler)."""
     import dask
 
-    out = {}
+    out, small = {}, []
     for name, variables in GROUPS.items():
         if not all(v in ds for v in variables):
             continue
         for var in _PRIMARY[name]:
             da = ds[var]
-            axis = da.dims.index("time")
             if da.nbytes > _VALID_BATCH:  # too big to hold: reduced blockwise
                 other = [d for d in da.dims if d != "time"]
                 valid = da.notnull().any(dim=other) if other else da.notnull()
                 out[name, var] = np.asarray(valid.compute(scheduler="sync").values, dtype=bool)
             else:
-                (values,) = dask.compute(da.data, scheduler="sync")
-                out[name, var] = _valid_mask(np.asarray(values), axis)
+                small.append((name, var, da))
+    # the others read together, in batches of at most _VALID_BATCH bytes (one graph each)
+    batches, size = [[]], 0
+    for item in small:
+        if batches[-1] and size + item[2].nbytes > _VALID_BATCH:
+            batches.append([])
+            size = 0
+        batches[-1].append(item)
+        size += item[2].nbytes
+    for batch in batches:
+        values = dask.compute(*(da.data for _, _, da in batch), scheduler="sync")
+        for (name, var, da), v in zip(batch, values, strict=True):
+            out[name, var] = _valid_mask(np.asarray(v), da.dims.index("time"))
     return out
 
 

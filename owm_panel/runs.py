@@ -700,13 +700,29 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     # them (each file's reading and valid times, in parallel; ~90 % of opening 119 files),
     # while this process probes their headers first and then merges and checks them: the
     # same dataset, the same errors.
-    map_files = None
+    map_files = placement = None
     if client is not None and (not isinstance(client, Future) or client.done()):
         ready = _resolve(client)
         if (shared_files if shared_files is not None else _is_local(ready)) and (
                 _single_threaded(ready)):
-            def map_files(function, items):
-                return ready.gather(ready.map(function, items, pure=False))
+            placement = _Placement(ready, len(_chunks(scenario, chunk_days)))
+            map_files = placement.map_files
+    try:
+        return _run_opened(scenario, units, raos, engines, out=out, chunk_days=chunk_days,
+                           resume=resume, client=client, progress=progress,
+                           window_grid=window_grid, keep_steps=keep_steps,
+                           shared_files=shared_files, notes=notes, map_files=map_files,
+                           placement=placement)
+    finally:
+        if placement is not None:
+            placement.release()
+
+
+def _run_opened(scenario: Scenario, units, raos, engines, *, out, chunk_days, resume, client,
+                progress, window_grid, keep_steps, shared_files, notes, map_files,
+                placement) -> Path:
+    """:func:`_run_checked` with ``map_files`` (or ``None``) to read the metocean files and
+    the :class:`_Placement` of the chunks on the cluster (or ``None``: one made here)."""
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
@@ -768,6 +784,7 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
             if shared_files is None:
                 shared_files = _is_local(client)
             count = _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
+                                     placement=placement or _Placement(client, len(jobs)),
                                      scenario=scenario, progress=progress, count=count,
                                      total=len(jobs), shared_files=bool(shared_files),
                                      stored=stored)
@@ -899,8 +916,8 @@ def _is_local(client) -> bool:
     return bool(hosts) and hosts <= local
 
 
-def _run_distributed(client, todo, units, met, bathy, scattered, options, parts, *, scenario,
-                     progress, count, total, shared_files, stored):
+def _run_distributed(client, todo, units, met, bathy, scattered, options, parts, *, placement,
+                     scenario, progress, count, total, shared_files, stored):
     """Submit the chunks, a bounded number in flight; store each result as it arrives and
     call ``stored(index, result)`` once its part is written.
 
@@ -918,36 +935,40 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                             hash=False)
     try:
         engines = scattered["engines"]
-        workers = max(len(client.scheduler_info().get("workers", {})), 1)
         single = _single_threaded(client)
-        window = 2 * workers
         pending = list(todo)
         futures = as_completed(loop=client.loop)  # this client: it need not be the default
         live = []
 
-        def submit():
-            job = pending.pop(0)
+        def submit(worker):
+            job = placement.take(pending, worker)
             key = f"owm-chunk-{job.index}-{os.getpid()}-{id(todo)}"
+            where = placement.where(worker)
             if shared_files:
                 slab = None
                 f = client.submit(_task_files, job, shared["units"], shared["met"],
                                   shared["bathy"], engines, shared["options"],
                                   _period(scenario, job), parts, guard=not single, key=key,
-                                  pure=False)
+                                  pure=False, **where)
             else:
                 slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
                 f = client.submit(_task, job, shared["units"], slab, shared["bathy"], engines,
-                                  shared["options"], key=key, pure=False)
-            live.append((f, slab))
+                                  shared["options"], key=key, pure=False, **where)
+            live.append((f, slab, worker))
             futures.add(f)
 
         try:
-            while pending and len(live) < window:
-                submit()
+            # two chunks a worker thread: one running, one waiting there
+            for _ in range(2 * max(placement.threads.values())):
+                for worker in placement.workers:
+                    if pending and sum(e[2] == worker for e in live) < 2 * placement.threads[
+                            worker]:
+                        submit(worker)
             for f in futures:
                 index, result = f.result()
-                slab = next(s for g, s in live if g is f)
-                live.remove((f, slab))
+                entry = next(e for e in live if e[0] is f)
+                live.remove(entry)
+                _, slab, worker = entry
                 f.release()
                 if slab is not None:
                     slab.release()
@@ -955,17 +976,95 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                 # the next chunk goes out before this process joins the part: workers never
                 # wait
                 if pending:
-                    submit()
+                    submit(worker)
                 stored(index, result)
                 count += 1
                 if progress is not None:
                     progress(count, total)
         finally:
             if live:
-                client.cancel([x for pair in live for x in pair if x is not None])
+                client.cancel([x for f, slab, _ in live for x in (f, slab) if x is not None])
     finally:
         client.cancel(list(shared.values()))
     return count
+
+
+class _Placement:
+    """Which worker runs which chunk, and reads which metocean file, on a cluster.
+
+    Runs of :attr:`STRIPE` consecutive chunks go to one worker, in turn, and a file is read,
+    when the run opens, by the worker of the chunk at its place in the list of files (a
+    hindcast's files are listed in time order: that worker's chunks read it). The datasets read
+    stay on their workers until :meth:`release`: xarray closes a file when its last dataset in
+    a process goes (``CachingFileManager.__del__``), so they keep it open there for the slabs.
+    Dealt one by one, with the read datasets dropped, every worker reopened every file (~20 ms
+    each: the open and the first read of each variable): the workers' slabs of a 30-year run
+    took 14.5 s of CPU against 10.4 s in one process; placed so, 11.8 s.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    n_chunks : int
+        Chunks of the whole run.
+    """
+
+    #: Consecutive chunks a worker runs (of 60 days: 240 days, and a quarterly file of a
+    #: hindcast read by one worker but where two runs meet).
+    STRIPE = 4
+    #: How far (in chunks) past the first chunk not yet sent a worker may take one of its
+    #: own: further, it takes that first chunk instead, so that the results waiting for
+    #: their turn to be joined stay few (a slow worker does not hold the others' back).
+    AHEAD = 4 * STRIPE
+
+    def __init__(self, client, n_chunks: int):
+        self.client = client
+        info = client.scheduler_info().get("workers", {})
+        self.workers = sorted(info) or [None]  # None: no worker yet, placed by the scheduler
+        self.threads = {w: int(info[w].get("nthreads", 1) or 1) if w else 1
+                        for w in self.workers}
+        self.n_chunks = max(int(n_chunks), 1)
+        self.kept: list = []
+
+    def map_files(self, function, items) -> list:
+        """``open_metocean``'s ``map_files``: each file read by the worker of its chunks. The
+        results stay on the workers until :meth:`release`: the file stays open in xarray's
+        cache there (closed when its last dataset goes) for the slabs of those chunks."""
+        futures = [self.client.submit(function, item, pure=False,
+                                      **self.where(self.of_file(i, len(items))))
+                   for i, item in enumerate(items)]
+        self.kept.extend(futures)
+        return self.client.gather(futures)
+
+    @staticmethod
+    def where(worker) -> dict:
+        """``submit``'s placement of a task for ``worker``: loosely (a worker lost or busy
+        does not hold the task back)."""
+        return {} if worker is None else {"workers": [worker], "allow_other_workers": True}
+
+    def release(self) -> None:
+        """Let the workers drop the files read by :meth:`map_files` (and close them)."""
+        if self.kept:
+            self.client.cancel(self.kept)
+            self.kept = []
+
+    def of_chunk(self, index: int):
+        """The worker of chunk ``index`` (an address)."""
+        return self.workers[(index // self.STRIPE) % len(self.workers)]
+
+    def of_file(self, i: int, n_files: int):
+        """The worker that reads file ``i`` of ``n_files``: that of the chunk at its place."""
+        return self.of_chunk(int((i + 0.5) * self.n_chunks / max(n_files, 1)))
+
+    def take(self, pending: list, worker):
+        """Remove and return the chunk (a job of ``pending``, in chunk order) that
+        ``worker`` runs next: its first own chunk near the front, else the front one."""
+        first = pending[0].index
+        for i, job in enumerate(pending):
+            if job.index > first + self.AHEAD:
+                break
+            if self.of_chunk(job.index) == worker:
+                return pending.pop(i)
+        return pending.pop(0)
 
 
 _NAT_FILL = np.iinfo(np.int64).min
@@ -995,6 +1094,11 @@ def _raw(values: np.ndarray) -> np.ndarray:
     return values
 
 
+def _nbytes(result) -> int:
+    """Bytes of a chunk's (trips, grid)."""
+    return sum(int(ds.nbytes) for ds in result if ds is not None)
+
+
 class _Assembly:
     """The output file, joined from the parts as they complete, in chunk order.
 
@@ -1020,20 +1124,28 @@ class _Assembly:
         self.groups = [(None, "trip")] + ([("windows", "date")] if window_grid else [])
         self.next, self.offsets, self.stats, self.tmp = 0, {}, [], None
         self.held: dict[int, tuple] = {}
+        self.held_bytes: dict[int, int] = {}
         self.nc = None  # the file, open for appending from the second part to the end
+
+    #: Bytes of results held in memory for their turn; beyond, a part is read back instead.
+    HELD_BYTES = 512 * 2**20
 
     def advance(self, done, *, index=None, result=None) -> None:
         """Join the parts of ``done`` (chunk indices) that follow the parts joined so far.
 
         ``result``, the (trips, grid) of chunk ``index`` just stored, is joined from memory
-        instead of being read back from its part (kept until its turn: at most the chunks in
-        flight)."""
-        if result is not None and index >= self.next:
+        instead of being read back from its part (kept until its turn, up to
+        :attr:`HELD_BYTES` of results: on a cluster, the chunks in flight and those a worker
+        ran ahead of the next to join, :class:`_Placement`)."""
+        if result is not None and index >= self.next and (
+                sum(self.held_bytes.values()) + _nbytes(result) <= self.HELD_BYTES):
             self.held[index] = result
+            self.held_bytes[index] = _nbytes(result)
         # a local file lock, not a distributed client's (the default scheduler on a cluster)
         with dask.config.set(scheduler="threads"):
             while self.next < len(self.files) and self.next in done:
                 held = self.held.pop(self.next, None)
+                self.held_bytes.pop(self.next, None)
                 if self.next == 0:
                     self._first(self.files[0])
                 else:

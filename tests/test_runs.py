@@ -99,6 +99,43 @@ def test_chunked_and_cluster_identical_to_serial(serial, client, tmp_path):
     assert set(client.run(tables_built_here).values()) == {0}
 
 
+def test_cluster_out_of_order_parts_identical(serial, client, tmp_path, monkeypatch):
+    """Chunks placed in runs per worker finish out of order; those not held in memory for
+    their turn (none here) are read back from their parts: the same file as the serial run."""
+    sc, reference = serial
+    monkeypatch.setattr(runs._Placement, "STRIPE", 2)
+    monkeypatch.setattr(runs._Assembly, "HELD_BYTES", 0)
+    out = runs.run_chunked(sc, out=tmp_path / "dask.nc", chunk_days=1, client=client)
+    assert_same_file(reference, out)
+
+
+class _FakeClient:
+    def __init__(self, workers):
+        self.workers = workers
+
+    def scheduler_info(self):
+        return {"workers": {w: {} for w in self.workers}}
+
+
+def test_placement_runs_of_chunks_per_worker():
+    """Runs of STRIPE chunks per worker; a worker takes its own next chunk unless it is
+    more than AHEAD chunks past the first one not sent (then it takes that one); a file goes
+    to the worker of the chunk at its place in the list."""
+    place = runs._Placement(_FakeClient(["tcp://b:2", "tcp://a:1"]), 16)
+    a, b = "tcp://a:1", "tcp://b:2"
+    assert [place.of_chunk(i) for i in range(10)] == [a] * 4 + [b] * 4 + [a] * 2
+    # 8 files over 16 chunks: two files a run of four chunks
+    assert [place.of_file(i, 8) for i in range(8)] == [a, a, b, b, a, a, b, b]
+    jobs = [runs._Job(i, None, None, 0) for i in range(40)]
+    pending = list(jobs)
+    taken = [place.take(pending, w).index for w in (a, b, a, b)]
+    assert taken == [0, 4, 1, 5]
+    # b far ahead: its own chunks (12…) lie beyond AHEAD of the first pending (2): the front
+    pending = [j for j in jobs if j.index in (2, 3) or j.index >= 12 + place.AHEAD]
+    assert place.take(pending, b).index == 2
+    assert [j.index for j in pending][:2] == [3, 12 + place.AHEAD]
+
+
 def test_memory_flat_as_chunks_grow(plan, tmp_path):
     """Peak memory with 6 one-day chunks ≈ with 2: the run holds one chunk, not the results."""
     peaks = {}
