@@ -289,9 +289,19 @@ def test_twenty_sessions_under_load_and_faults(tmp_path, browser, references, mo
                 s.checked += 1
                 samples.append(server.rss_mb())
             rounds += 1
-        # the faulted sessions kept working: their grids were redrawn by the limit changes
+        # the faulted sessions kept working: their grids are redrawn by a limit change. The
+        # rounds may end on the first limit (25 % in round 5): one more change, to a limit
+        # whose grid differs from the first one's
+        first = expected_summary(references[None], 25.0)[1]
+        redraw = [x for x in (10.0, 12.0, 15.0)
+                  if expected_summary(references[None], x)[1] != first]
+        assert redraw, "no limit of 10–15 % changes the sample's window grid"
         for s in sessions:
             if s.index in faults:
+                s.set_limit(redraw[0])
+        for s in sessions:
+            if s.index in faults:
+                s.wait_for(expected_summary(references[s.speed], s.limit))
                 assert s.grid_colours() != s.colours, f"session {s.index}: grid not redrawn"
         time.sleep(1.0)  # let any stray update arrive, then check for cross-talk
         for s in sessions:
