@@ -1013,7 +1013,7 @@ class _Placement:
     STRIPE = 4
     #: How far (in chunks) past the first chunk not yet sent a worker may take one of its
     #: own: further, it takes that first chunk instead, so that the results waiting for
-    #: their turn to be joined stay few (a slow worker does not hold the others' back).
+    #: their turn to be joined stay few (a slow worker does not hold the others back).
     AHEAD = 4 * STRIPE
 
     def __init__(self, client, n_chunks: int):
