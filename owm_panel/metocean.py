@@ -1236,14 +1236,15 @@ def _valid_mask(values: np.ndarray, time_axis: int) -> np.ndarray:
     return valid.any(axis=others) if others else valid
 
 
-def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[str, np.ndarray]]:
+def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]], *,
+                 scheduler: str = "threads") -> dict[str, dict[str, np.ndarray]]:
     """Per group and primary variable, a boolean per time stamp of the group's files (joined in
     their order): the variable has a value somewhere at that time.
 
     The files' primary variables are loaded together in batches of about 32 MiB (one dask
-    pass each, in this process) and reduced with numpy: a reduction graph per file and
-    variable would cost more than reading the values. A variable larger than a batch is
-    reduced block by block instead.
+    pass each, in this process, with dask's ``scheduler``) and reduced with numpy: a reduction
+    graph per file and variable would cost more than reading the values. A variable larger
+    than a batch is reduced block by block instead.
     """
     items = []  # (group, variable, file index, DataArray)
     for name, datasets in groups.items():
@@ -1262,8 +1263,8 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
             if any(_is_dask(v) for v in values):
                 import dask
 
-                # threads in this process: never a distributed default scheduler's workers
-                values = dask.compute(*values, scheduler="threads", optimize_graph=False)
+                # in this process: never a distributed default scheduler's workers
+                values = dask.compute(*values, scheduler=scheduler, optimize_graph=False)
             for it, v in zip(batch, values, strict=True):
                 reduce(it, v)
             batch, size = [], 0
@@ -1274,7 +1275,7 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
             valid = item[3].notnull().any(dim=other) if other else item[3].notnull()
             import dask
 
-            with dask.config.set(scheduler="threads"):
+            with dask.config.set(scheduler=scheduler):
                 found[item[:3]] = np.asarray(valid.values, dtype=bool)
             continue
         batch.append(item)
@@ -1287,34 +1288,11 @@ def _valid_times(groups: Mapping[str, Sequence[xr.Dataset]]) -> dict[str, dict[s
 def _file_masks(ds: xr.Dataset) -> dict[tuple[str, str], np.ndarray]:
     """Per (group, primary variable) of one file's groups, a boolean per time stamp: the
     variable has a value somewhere at that time (:func:`_valid_times` for one file, in this
-    process's own scheduler)."""
-    import dask
-
-    out, small = {}, []
-    for name, variables in GROUPS.items():
-        if not all(v in ds for v in variables):
-            continue
-        for var in _PRIMARY[name]:
-            da = ds[var]
-            if da.nbytes > _VALID_BATCH:  # too big to hold: reduced blockwise
-                other = [d for d in da.dims if d != "time"]
-                valid = da.notnull().any(dim=other) if other else da.notnull()
-                out[name, var] = np.asarray(valid.compute(scheduler="sync").values, dtype=bool)
-            else:
-                small.append((name, var, da))
-    # the others read together, in batches of at most _VALID_BATCH bytes (one graph each)
-    batches, size = [[]], 0
-    for item in small:
-        if batches[-1] and size + item[2].nbytes > _VALID_BATCH:
-            batches.append([])
-            size = 0
-        batches[-1].append(item)
-        size += item[2].nbytes
-    for batch in batches:
-        values = dask.compute(*(da.data for _, _, da in batch), scheduler="sync")
-        for (name, var, da), v in zip(batch, values, strict=True):
-            out[name, var] = _valid_mask(np.asarray(v), da.dims.index("time"))
-    return out
+    process's own scheduler, synchronously: a task on a worker of one thread)."""
+    groups = {name: [ds] for name, variables in GROUPS.items()
+              if all(v in ds for v in variables)}
+    found = _valid_times(groups, scheduler="sync")
+    return {(name, var): mask for name, masks in found.items() for var, mask in masks.items()}
 
 
 def _read_file_task(item):

@@ -478,7 +478,7 @@ def _task_files(job, units, met, bathy, engines, options, period, parts, *, guar
     arrays hold locks of their own, not this process's HDF5 lock, which a part written by
     another thread of this worker holds (HDF5 is not thread-safe), so the slab is read
     holding that lock too. A worker of one thread needs no guard, and must not take it when
-    it opened the files itself (:func:`_run_checked`): its arrays then hold this very
+    it opened the files itself (:meth:`_Placement.map_files`): its arrays then hold this very
     lock, which is not reentrant."""
     from xarray.backends.locks import HDF5_LOCK
 
@@ -640,12 +640,24 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
         raos = exc
     engines = (_engines_soon(client, units, raos)
                if client is not None and not isinstance(raos, Exception) else None)
+    placement = None
     try:
+        # A cluster already up whose workers see these files and run one task at a time reads
+        # them (each file's reading and valid times, in parallel; ~90 % of opening 119 files),
+        # while this process probes their headers first and then merges and checks them: the
+        # same dataset, the same errors.
+        if client is not None and (not isinstance(client, Future) or client.done()):
+            ready = _resolve(client)
+            if (shared_files if shared_files is not None else _is_local(ready)) and (
+                    _single_threaded(ready)):
+                placement = _Placement(ready, len(_chunks(scenario, int(chunk_days))))
         return _run_checked(scenario, units, raos, engines, out=out, chunk_days=int(chunk_days),
                             resume=resume, client=client, progress=progress,
                             window_grid=window_grid, keep_steps=keep_steps,
-                            shared_files=shared_files, notes=notes)
+                            shared_files=shared_files, notes=notes, placement=placement)
     finally:
+        if placement is not None:
+            placement.release()
         if engines is not None and client is not None:
             _release(client, engines)
 
@@ -692,37 +704,13 @@ def _resolve(client):
 
 
 def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, resume,
-                 client, progress, window_grid, keep_steps, shared_files, notes) -> Path:
+                 client, progress, window_grid, keep_steps, shared_files, notes,
+                 placement) -> Path:
     """:func:`run_chunked` once the RAO tables are read (``raos``: by vessel, or the error
     reading them, raised after the metocean checks); ``engines`` is the future of
-    :func:`_engines_soon` on a cluster, else ``None`` (built here)."""
-    # A cluster already up whose workers see these files and run one task at a time reads
-    # them (each file's reading and valid times, in parallel; ~90 % of opening 119 files),
-    # while this process probes their headers first and then merges and checks them: the
-    # same dataset, the same errors.
-    map_files = placement = None
-    if client is not None and (not isinstance(client, Future) or client.done()):
-        ready = _resolve(client)
-        if (shared_files if shared_files is not None else _is_local(ready)) and (
-                _single_threaded(ready)):
-            placement = _Placement(ready, len(_chunks(scenario, chunk_days)))
-            map_files = placement.map_files
-    try:
-        return _run_opened(scenario, units, raos, engines, out=out, chunk_days=chunk_days,
-                           resume=resume, client=client, progress=progress,
-                           window_grid=window_grid, keep_steps=keep_steps,
-                           shared_files=shared_files, notes=notes, map_files=map_files,
-                           placement=placement)
-    finally:
-        if placement is not None:
-            placement.release()
-
-
-def _run_opened(scenario: Scenario, units, raos, engines, *, out, chunk_days, resume, client,
-                progress, window_grid, keep_steps, shared_files, notes, map_files,
-                placement) -> Path:
-    """:func:`_run_checked` with ``map_files`` (or ``None``) to read the metocean files and
-    the :class:`_Placement` of the chunks on the cluster (or ``None``: one made here)."""
+    :func:`_engines_soon` on a cluster, else ``None`` (built here); ``placement``: the
+    :class:`_Placement` whose workers read the metocean files, else ``None`` (read here)."""
+    map_files = None if placement is None else placement.map_files
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
@@ -1137,10 +1125,11 @@ class _Assembly:
         instead of being read back from its part (kept until its turn, up to
         :attr:`HELD_BYTES` of results: on a cluster, the chunks in flight and those a worker
         ran ahead of the next to join, :class:`_Placement`)."""
+        size = 0 if result is None else _nbytes(result)
         if result is not None and index >= self.next and (
-                sum(self.held_bytes.values()) + _nbytes(result) <= self.HELD_BYTES):
+                sum(self.held_bytes.values()) + size <= self.HELD_BYTES):
             self.held[index] = result
-            self.held_bytes[index] = _nbytes(result)
+            self.held_bytes[index] = size
         # a local file lock, not a distributed client's (the default scheduler on a cluster)
         with dask.config.set(scheduler="threads"):
             while self.next < len(self.files) and self.next in done:
