@@ -1312,6 +1312,26 @@ def _read_file_task(item):
         return ds, exc
 
 
+def replayed_reads(items: Sequence[tuple], results: Sequence[tuple]):
+    """A ``map_files`` for :func:`open_metocean` that hands back ``results``: what a
+    ``map_files`` returned for ``items`` elsewhere (the reading tasks of a cluster, whose
+    results a worker holds), so that a second process opens the same files into the same
+    dataset without reading them again. The probe results the items carry are remembered
+    now, before :func:`open_metocean` probes: no child process probes those files again.
+    Called with other items (other files, another order), it raises ``RuntimeError``."""
+    items, results = list(items), list(results)
+    with _PROBE_LOCK:
+        for item in items:
+            _PROBED.update(item[3])
+
+    def map_files(function, asked):
+        if function is not _read_file_task or [a[:3] for a in asked] != [i[:3] for i in items]:
+            raise RuntimeError("replayed_reads: asked for other files than were read")
+        return results
+
+    return map_files
+
+
 def _read_mapped(paths: list[Path], format, chunks, map_files):
     """The files of :func:`open_metocean` read by ``map_files``: ``(opened, masks by file)``,
     errors raised in the order a read here would meet them."""

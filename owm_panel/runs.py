@@ -239,7 +239,14 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
     (xarray.Dataset, xarray.Dataset)
         Standard metocean dataset (dask-backed) and bathymetry.
     """
-    paths = [scenario.path(p) for p in scenario.metocean]
+    met = _open_met([scenario.path(p) for p in scenario.metocean], chunk_hours=chunk_hours,
+                    map_files=map_files)
+    bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
+    return met, bathy
+
+
+def _open_met(paths: list[Path], *, chunk_hours, map_files=None) -> xr.Dataset:
+    """The metocean part of :func:`open_inputs` (also run on workers, :func:`_worker_met`)."""
     met = metocean.open_metocean(paths if len(paths) > 1 else paths[0],
                                  chunks={"time": int(chunk_hours)}, map_files=map_files)
     # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
@@ -249,8 +256,23 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
     for var in met.data_vars.values():
         if isinstance(var.data, dask.array.Array):
             (var.variable.data,) = dask.optimize(var.data)
-    bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
-    return met, bathy
+    return met
+
+
+def _worker_met(paths, chunk_hours, items, *read):
+    """A task: the run's lazy metocean dataset, opened on a worker from the results of the
+    reading tasks (:meth:`_Placement.map_files`; those of the other workers' files come
+    over) by the client's own code (:func:`_open_met`): the same dataset, kept there for
+    this worker's slabs, while the client still merges and checks the files. Nothing to
+    send but the reading tasks' results (the merged dataset's ~7,000 graph tasks took ~1.4 s
+    to scatter, with the workers idle). An error is returned, not raised (the client's own
+    open raises it, in its words)."""
+    try:
+        with dask.config.set(scheduler="sync"):  # here: never the cluster's scheduler
+            return _open_met(paths, chunk_hours=chunk_hours,
+                             map_files=metocean.replayed_reads(items, read))
+    except Exception as exc:
+        return exc
 
 
 def _slab(met: xr.Dataset, t0, t1) -> xr.Dataset:
@@ -479,9 +501,14 @@ def _task_files(job, units, met, bathy, engines, options, period, parts, *, guar
     another thread of this worker holds (HDF5 is not thread-safe), so the slab is read
     holding that lock too. A worker of one thread needs no guard, and must not take it when
     it opened the files itself (:meth:`_Placement.map_files`): its arrays then hold this very
-    lock, which is not reentrant."""
+    lock, which is not reentrant.
+
+    ``met`` may be the dataset this worker opened itself (:func:`_worker_met`), or the error
+    opening it there: the client's own open met none, so that is raised."""
     from xarray.backends.locks import HDF5_LOCK
 
+    if isinstance(met, Exception):
+        raise met
     with HDF5_LOCK if guard else contextlib.nullcontext():
         slab = _slab(met, *period)
     result = _run_chunk(job, units, slab, bathy, engines, **options)
@@ -710,11 +737,14 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     reading them, raised after the metocean checks); ``engines`` is the future of
     :func:`_engines_soon` on a cluster, else ``None`` (built here); ``placement``: the
     :class:`_Placement` whose workers read the metocean files, else ``None`` (read here)."""
-    map_files = None if placement is None else placement.map_files
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
+    chunk_hours = 24 * max(chunk_days + 2, 31)
+    map_files = None
+    if placement is not None:
+        map_files = placement.map_files
+        placement.opening = ([scenario.path(p) for p in scenario.metocean], chunk_hours)
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
-        met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
-                                 map_files=map_files)
+        met, bathy = open_inputs(scenario, chunk_hours=chunk_hours, map_files=map_files)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -919,8 +949,10 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
     # what every task needs goes to every worker once: bathymetry, the plan (its scenarios
     # unpickle in ~3 ms), the options (and the lazy metocean dataset)
     common = {"bathy": bathy, "units": units, "options": options}
-    shared = client.scatter(common | ({"met": met} if shared_files else {}), broadcast=True,
-                            hash=False)
+    # the workers that opened the metocean dataset themselves keep theirs
+    own_met = placement.met if shared_files else {}
+    shared = client.scatter(common | ({"met": met} if shared_files and not own_met else {}),
+                            broadcast=True, hash=False)
     try:
         engines = scattered["engines"]
         single = _single_threaded(client)
@@ -934,7 +966,8 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
             where = placement.where(worker)
             if shared_files:
                 slab = None
-                f = client.submit(_task_files, job, shared["units"], shared["met"],
+                f = client.submit(_task_files, job, shared["units"],
+                                  own_met[worker] if own_met else shared["met"],
                                   shared["bathy"], engines, shared["options"],
                                   _period(scenario, job), parts, guard=not single, key=key,
                                   pure=False, **where)
@@ -1012,15 +1045,27 @@ class _Placement:
                         for w in self.workers}
         self.n_chunks = max(int(n_chunks), 1)
         self.kept: list = []
+        #: ``(paths, chunk_hours)`` of :func:`_open_met`: set, :meth:`map_files` also has
+        #: every worker open the metocean dataset from the files read (:attr:`met`)
+        self.opening: tuple | None = None
+        #: Per worker, the future of its own metocean dataset (:func:`_worker_met`), or empty
+        self.met: dict = {}
 
     def map_files(self, function, items) -> list:
         """``open_metocean``'s ``map_files``: each file read by the worker of its chunks. The
         results stay on the workers until :meth:`release`: the file stays open in xarray's
-        cache there (closed when its last dataset goes) for the slabs of those chunks."""
+        cache there (closed when its last dataset goes) for the slabs of those chunks. With
+        :attr:`opening`, each worker then opens the dataset from them (:func:`_worker_met`),
+        while this process gathers, merges and checks them."""
         futures = [self.client.submit(function, item, pure=False,
                                       **self.where(self.of_file(i, len(items))))
                    for i, item in enumerate(items)]
         self.kept.extend(futures)
+        if self.opening is not None and None not in self.workers:
+            self.met = {w: self.client.submit(_worker_met, *self.opening, items, *futures,
+                                              pure=False, **self.where(w))
+                        for w in self.workers}
+            self.kept.extend(self.met.values())
         return self.client.gather(futures)
 
     @staticmethod
@@ -1033,7 +1078,7 @@ class _Placement:
         """Let the workers drop the files read by :meth:`map_files` (and close them)."""
         if self.kept:
             self.client.cancel(self.kept)
-            self.kept = []
+            self.kept, self.met = [], {}
 
     def of_chunk(self, index: int):
         """The worker of chunk ``index`` (an address)."""

@@ -474,6 +474,21 @@ def test_cluster_started_in_a_thread(serial, tmp_path):
     assert cluster.result().status.name == "closed"
 
 
+def _monthly_files(folder: Path) -> list[Path]:
+    """Oct–Dec 2018 of the shipped hindcast as three monthly files (``met_0.nc`` …), and
+    ``gappy.nc``: November with 20 h of waves missing (longer than ``max_gap``)."""
+    with xr.open_dataset(SAMPLES / "horns_rev3_hindcast.nc") as met:
+        months = [met.sel(time=slice(f"2018-{m:02d}", f"2018-{m:02d}")) for m in (10, 11, 12)]
+        paths = []
+        for i, month in enumerate(months):
+            paths.append(folder / f"met_{i}.nc")
+            month.to_netcdf(paths[-1])
+        gappy = months[1].copy(deep=True)
+        gappy["hs_sea"][100:120] = np.nan
+        gappy.to_netcdf(folder / "gappy.nc")
+    return paths
+
+
 def test_files_read_on_the_cluster_give_the_same_dataset_and_errors(client, tmp_path):
     """With a cluster whose workers see the files, each metocean file is read, and its valid
     times found, on a worker (``open_metocean(map_files=…)``, as ``run_chunked`` does): the
@@ -483,26 +498,24 @@ def test_files_read_on_the_cluster_give_the_same_dataset_and_errors(client, tmp_
     def on_cluster(function, items):
         return client.gather(client.map(function, items, pure=False))
 
-    with xr.open_dataset(SAMPLES / "horns_rev3_hindcast.nc") as met:
-        months = [met.sel(time=slice(f"2018-{m:02d}", f"2018-{m:02d}")) for m in (10, 11, 12)]
-        paths = []
-        for i, month in enumerate(months):
-            paths.append(tmp_path / f"met_{i}.nc")
-            month.to_netcdf(paths[-1])
-        gappy = months[1].copy(deep=True)
-        gappy["hs_sea"][100:120] = np.nan  # 20 h without waves: longer than max_gap
-        gappy.to_netcdf(tmp_path / "gappy.nc")
-        months[1].isel(time=slice(0, 48)).to_netcdf(tmp_path / "overlap.nc")
+    paths = _monthly_files(tmp_path)
+    with xr.open_dataset(paths[1]) as month:
+        month.isel(time=slice(0, 48)).to_netcdf(tmp_path / "overlap.nc")
     (tmp_path / "not_netcdf.nc").write_text("not a netcdf file")
     (tmp_path / "corrupt.nc").write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(4096))
-    before = sum(client.run(lambda: len(metocean._PROBED)).values())
+    keys = {metocean._probe_key(p) for p in paths}
+
+    def probed_on_workers():
+        return set().union(*client.run(lambda: set(metocean._PROBED)).values()) & keys
+
+    assert not probed_on_workers()
 
     here = metocean.open_metocean(paths, chunks={"time": 744})
     there = metocean.open_metocean(paths, chunks={"time": 744}, map_files=on_cluster)
     xr.testing.assert_identical(here, there)
     xr.testing.assert_identical(here.load(), there.load())
     # the workers read the files (each was given this process's probe result of its file)
-    assert sum(client.run(lambda: len(metocean._PROBED)).values()) - before == len(paths)
+    assert probed_on_workers() == keys
 
     for files, match in (
             ([paths[0], tmp_path / "gappy.nc", paths[2]], r"gap"),
@@ -514,3 +527,70 @@ def test_files_read_on_the_cluster_give_the_same_dataset_and_errors(client, tmp_
         with pytest.raises(DataFileError, match=match) as mapped:
             metocean.open_metocean(files, map_files=on_cluster)
         assert str(mapped.value) == str(local.value)
+
+
+def _count_probe_children():
+    """On a worker: count the probe child processes started from now on."""
+    from owm_panel import metocean
+
+    original = metocean._probe_child
+    metocean._probe_children = 0
+
+    def counted(paths, report):
+        metocean._probe_children += 1
+        return original(paths, report)
+
+    metocean._probe_child = counted
+    return original
+
+
+def test_workers_open_the_same_metocean_dataset_from_the_files_they_read(client, tmp_path):
+    """A cluster up before the run opens the metocean dataset on each worker from the
+    results of the reading tasks (``runs._worker_met``), while the client merges and checks
+    them: the client sends no dataset. Each worker's is identical to the client's, its slabs
+    read there are too, no probe child process runs there, and a bad file's error comes back
+    as the client's own error (returned, not raised on the worker)."""
+    import dask
+
+    from owm_panel import metocean
+
+    paths = _monthly_files(tmp_path)
+
+    def opened(files):
+        place = runs._Placement(client, 4)
+        place.opening = (files, 24 * 31)
+        try:
+            with dask.config.set(scheduler="threads"):
+                try:
+                    here = runs._open_met(files, chunk_hours=24 * 31, map_files=place.map_files)
+                except DataFileError as exc:
+                    here = exc
+            assert set(place.met) == set(client.scheduler_info()["workers"])
+            slabs = {w: client.submit(runs._slab, f, np.datetime64("2018-11-29"),
+                                      np.datetime64("2018-12-02"), workers=[w],
+                                      allow_other_workers=False, pure=False)
+                     for w, f in place.met.items()} if not isinstance(here, Exception) else {}
+            return here, {w: f.result() for w, f in place.met.items()}, {
+                w: f.result() for w, f in slabs.items()}
+        finally:
+            place.release()
+
+    originals = client.run(_count_probe_children)
+    try:
+        here, there, slabs = opened(paths)
+        children = client.run(lambda: metocean._probe_children)
+    finally:
+        client.run(lambda originals=originals: setattr(
+            metocean, "_probe_child", next(iter(originals.values()))))
+    assert set(children.values()) == {0}
+    for met in there.values():
+        xr.testing.assert_identical(here, met)
+    reference = runs._slab(here, np.datetime64("2018-11-29"), np.datetime64("2018-12-02"))
+    assert reference.sizes["time"] > 72
+    for slab in slabs.values():
+        xr.testing.assert_identical(reference, slab)
+
+    here, there, _ = opened([paths[0], tmp_path / "gappy.nc", paths[2]])
+    assert isinstance(here, DataFileError) and "gap" in str(here)
+    for error in there.values():
+        assert type(error) is type(here) and str(error) == str(here)
