@@ -1022,6 +1022,11 @@ class _Placement:
     each: the open and the first read of each variable): the workers' slabs of a 30-year run
     took 14.5 s of CPU against 10.4 s in one process; placed so, 11.8 s.
 
+    Each worker then opens the run's metocean dataset itself from the datasets read
+    (:func:`_worker_met`, the other workers' come over), while this process gathers, merges
+    and checks them: sent from here, the merged dataset (~7,000 graph tasks for 119 files)
+    took ~1.4 s to scatter with the workers idle, and the first chunk started ~1.4 s later.
+
     Parameters
     ----------
     client : distributed.Client
