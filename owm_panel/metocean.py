@@ -1295,13 +1295,18 @@ def _file_masks(ds: xr.Dataset) -> dict[tuple[str, str], np.ndarray]:
     return {(name, var): mask for name, masks in found.items() for var, mask in masks.items()}
 
 
+def _remember_probes(probed: dict) -> None:
+    """Take probe results found in another process (this machine's client) as this one's."""
+    with _PROBE_LOCK:
+        _PROBED.update(probed)
+
+
 def _read_file_task(item):
     """One file of :func:`open_metocean` with ``map_files``, where the call runs: ``(dataset
     or the reader's error, masks or the error finding them)``. ``item`` carries the probe
     results of this machine for the file, so that no child process probes it again."""
     path, format, chunks, probed = item
-    with _PROBE_LOCK:
-        _PROBED.update(probed)
+    _remember_probes(probed)
     try:
         ds = _read_metocean(path, format, chunks)
     except OwmError as exc:
@@ -1320,9 +1325,8 @@ def replayed_reads(items: Sequence[tuple], results: Sequence[tuple]):
     now, before :func:`open_metocean` probes: no child process probes those files again.
     Called with other items (other files, another order), it raises ``RuntimeError``."""
     items, results = list(items), list(results)
-    with _PROBE_LOCK:
-        for item in items:
-            _PROBED.update(item[3])
+    for item in items:
+        _remember_probes(item[3])
 
     def map_files(function, asked):
         if function is not _read_file_task or [a[:3] for a in asked] != [i[:3] for i in items]:

@@ -239,16 +239,16 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
     (xarray.Dataset, xarray.Dataset)
         Standard metocean dataset (dask-backed) and bathymetry.
     """
-    met = _open_met([scenario.path(p) for p in scenario.metocean], chunk_hours=chunk_hours,
-                    map_files=map_files)
+    met = _open_met([scenario.path(p) for p in scenario.metocean],
+                    chunks={"time": int(chunk_hours)}, map_files=map_files)
     bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
     return met, bathy
 
 
-def _open_met(paths: list[Path], *, chunk_hours, map_files=None) -> xr.Dataset:
+def _open_met(paths: list[Path], *, chunks: dict, map_files=None) -> xr.Dataset:
     """The metocean part of :func:`open_inputs` (also run on workers, :func:`_worker_met`)."""
-    met = metocean.open_metocean(paths if len(paths) > 1 else paths[0],
-                                 chunks={"time": int(chunk_hours)}, map_files=map_files)
+    met = metocean.open_metocean(paths if len(paths) > 1 else paths[0], chunks=chunks,
+                                 map_files=map_files)
     # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
     # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files); variable by
     # variable, as culling costs layers × keys (119 files: 1.2 s for the dataset, 0.4 s so)
@@ -259,17 +259,18 @@ def _open_met(paths: list[Path], *, chunk_hours, map_files=None) -> xr.Dataset:
     return met
 
 
-def _worker_met(paths, chunk_hours, items, *read):
-    """A task: the run's lazy metocean dataset, opened on a worker from the results of the
-    reading tasks (:meth:`_Placement.map_files`; those of the other workers' files come
-    over) by the client's own code (:func:`_open_met`): the same dataset, kept there for
-    this worker's slabs, while the client still merges and checks the files. Nothing to
-    send but the reading tasks' results (the merged dataset's ~7,000 graph tasks took ~1.4 s
-    to scatter, with the workers idle). An error is returned, not raised (the client's own
-    open raises it, in its words)."""
+def _worker_met(items, *read):
+    """A task: the run's lazy metocean dataset, opened on a worker from the results ``read``
+    of the reading tasks of ``items`` (:meth:`_Placement.map_files`; those of the other
+    workers' files come over) by the client's own code (:func:`_open_met`, the files and
+    chunks the items name): the same dataset, kept there for this worker's slabs, while the
+    client still merges and checks the files. Nothing to send but the reading tasks' results
+    (the merged dataset's ~7,000 graph tasks took ~1.4 s to scatter, with the workers idle).
+    An error is returned, not raised (the client's own open raises it, in its words; a file
+    the probe refused is not among the items, and the client raises for it)."""
     try:
         with dask.config.set(scheduler="sync"):  # here: never the cluster's scheduler
-            return _open_met(paths, chunk_hours=chunk_hours,
+            return _open_met([item[0] for item in items], chunks=items[0][2],
                              map_files=metocean.replayed_reads(items, read))
     except Exception as exc:
         return exc
@@ -504,7 +505,7 @@ def _task_files(job, units, met, bathy, engines, options, period, parts, *, guar
     lock, which is not reentrant.
 
     ``met`` may be the dataset this worker opened itself (:func:`_worker_met`), or the error
-    opening it there: the client's own open met none, so that is raised."""
+    opening it there (the client's own open of the same files raised none: raised here)."""
     from xarray.backends.locks import HDF5_LOCK
 
     if isinstance(met, Exception):
@@ -737,14 +738,11 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     reading them, raised after the metocean checks); ``engines`` is the future of
     :func:`_engines_soon` on a cluster, else ``None`` (built here); ``placement``: the
     :class:`_Placement` whose workers read the metocean files, else ``None`` (read here)."""
+    map_files = None if placement is None else placement.map_files
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
-    chunk_hours = 24 * max(chunk_days + 2, 31)
-    map_files = None
-    if placement is not None:
-        map_files = placement.map_files
-        placement.opening = ([scenario.path(p) for p in scenario.metocean], chunk_hours)
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
-        met, bathy = open_inputs(scenario, chunk_hours=chunk_hours, map_files=map_files)
+        met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
+                                 map_files=map_files)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -947,9 +945,9 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
     from distributed import as_completed
 
     # what every task needs goes to every worker once: bathymetry, the plan (its scenarios
-    # unpickle in ~3 ms), the options (and the lazy metocean dataset)
+    # unpickle in ~3 ms), the options, and the lazy metocean dataset unless the workers
+    # opened their own (_Placement.map_files)
     common = {"bathy": bathy, "units": units, "options": options}
-    # the workers that opened the metocean dataset themselves keep theirs
     own_met = placement.met if shared_files else {}
     shared = client.scatter(common | ({"met": met} if shared_files and not own_met else {}),
                             broadcast=True, hash=False)
@@ -1050,25 +1048,23 @@ class _Placement:
                         for w in self.workers}
         self.n_chunks = max(int(n_chunks), 1)
         self.kept: list = []
-        #: ``(paths, chunk_hours)`` of :func:`_open_met`: set, :meth:`map_files` also has
-        #: every worker open the metocean dataset from the files read (:attr:`met`)
-        self.opening: tuple | None = None
-        #: Per worker, the future of its own metocean dataset (:func:`_worker_met`), or empty
+        #: Per worker, the future of its own metocean dataset (:func:`_worker_met`), once
+        #: :meth:`map_files` ran
         self.met: dict = {}
 
     def map_files(self, function, items) -> list:
         """``open_metocean``'s ``map_files``: each file read by the worker of its chunks. The
         results stay on the workers until :meth:`release`: the file stays open in xarray's
-        cache there (closed when its last dataset goes) for the slabs of those chunks. With
-        :attr:`opening`, each worker then opens the dataset from them (:func:`_worker_met`),
-        while this process gathers, merges and checks them."""
+        cache there (closed when its last dataset goes) for the slabs of those chunks. Each
+        worker then opens the dataset from them (:func:`_worker_met`, :attr:`met`), while
+        this process gathers, merges and checks them."""
         futures = [self.client.submit(function, item, pure=False,
                                       **self.where(self.of_file(i, len(items))))
                    for i, item in enumerate(items)]
         self.kept.extend(futures)
-        if self.opening is not None and None not in self.workers:
-            self.met = {w: self.client.submit(_worker_met, *self.opening, items, *futures,
-                                              pure=False, **self.where(w))
+        if items and None not in self.workers:
+            self.met = {w: self.client.submit(_worker_met, items, *futures, pure=False,
+                                              **self.where(w))
                         for w in self.workers}
             self.kept.extend(self.met.values())
         return self.client.gather(futures)

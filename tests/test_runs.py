@@ -1,5 +1,6 @@
 """Long runs (issue 8, issue 9 §3): chunked, distributed, resumable; farms and fleets."""
 
+import contextlib
 import datetime as dt
 import os
 import re
@@ -529,10 +530,14 @@ def test_files_read_on_the_cluster_give_the_same_dataset_and_errors(client, tmp_
         assert str(mapped.value) == str(local.value)
 
 
-def _count_probe_children():
-    """On a worker: count the probe child processes started from now on."""
+def _count_probe_children(on: bool) -> None:
+    """On a worker: count the probe child processes started from now on (``on``), or stop
+    counting."""
     from owm_panel import metocean
 
+    if not on:
+        metocean._probe_child = metocean._probe_child.__wrapped__
+        return
     original = metocean._probe_child
     metocean._probe_children = 0
 
@@ -540,57 +545,60 @@ def _count_probe_children():
         metocean._probe_children += 1
         return original(paths, report)
 
+    counted.__wrapped__ = original
     metocean._probe_child = counted
-    return original
+
+
+@contextlib.contextmanager
+def _opened_on_cluster(client, files):
+    """Open ``files`` as ``run_chunked`` does on a cluster up before the run: yield the
+    client's dataset (or its error) and the placement, whose workers opened theirs."""
+    import dask
+
+    place = runs._Placement(client, 4)
+    try:
+        with dask.config.set(scheduler="threads"):
+            try:
+                here = runs._open_met(files, chunks={"time": 744}, map_files=place.map_files)
+            except DataFileError as exc:
+                here = exc
+        yield here, place
+    finally:
+        place.release()
 
 
 def test_workers_open_the_same_metocean_dataset_from_the_files_they_read(client, tmp_path):
     """A cluster up before the run opens the metocean dataset on each worker from the
     results of the reading tasks (``runs._worker_met``), while the client merges and checks
-    them: the client sends no dataset. Each worker's is identical to the client's, its slabs
-    read there are too, no probe child process runs there, and a bad file's error comes back
-    as the client's own error (returned, not raised on the worker)."""
-    import dask
-
+    them. Each worker's is identical to the client's, a slab read there is too, no probe
+    child process runs there, and a bad file's error comes back as the client's own error
+    (returned, not raised on the worker)."""
     from owm_panel import metocean
 
     paths = _monthly_files(tmp_path)
-
-    def opened(files):
-        place = runs._Placement(client, 4)
-        place.opening = (files, 24 * 31)
-        try:
-            with dask.config.set(scheduler="threads"):
-                try:
-                    here = runs._open_met(files, chunk_hours=24 * 31, map_files=place.map_files)
-                except DataFileError as exc:
-                    here = exc
-            assert set(place.met) == set(client.scheduler_info()["workers"])
-            slabs = {w: client.submit(runs._slab, f, np.datetime64("2018-11-29"),
-                                      np.datetime64("2018-12-02"), workers=[w],
-                                      allow_other_workers=False, pure=False)
-                     for w, f in place.met.items()} if not isinstance(here, Exception) else {}
-            return here, {w: f.result() for w, f in place.met.items()}, {
-                w: f.result() for w, f in slabs.items()}
-        finally:
-            place.release()
-
-    originals = client.run(_count_probe_children)
+    period = np.datetime64("2018-11-29"), np.datetime64("2018-12-02")
+    client.run(_count_probe_children, True)
     try:
-        here, there, slabs = opened(paths)
+        with _opened_on_cluster(client, paths) as (here, place):
+            assert set(place.met) == set(client.scheduler_info()["workers"])
+            there = client.gather(list(place.met.values()))
+            slabs = client.gather([client.submit(runs._slab, met, *period, workers=[w],
+                                                 allow_other_workers=False, pure=False)
+                                   for w, met in place.met.items()])
         children = client.run(lambda: metocean._probe_children)
     finally:
-        client.run(lambda originals=originals: setattr(
-            metocean, "_probe_child", next(iter(originals.values()))))
+        client.run(_count_probe_children, False)
     assert set(children.values()) == {0}
-    for met in there.values():
+    for met in there:
         xr.testing.assert_identical(here, met)
-    reference = runs._slab(here, np.datetime64("2018-11-29"), np.datetime64("2018-12-02"))
-    assert reference.sizes["time"] > 72
-    for slab in slabs.values():
+    reference = runs._slab(here, *period)
+    assert reference.sizes["time"] > 72  # across the November/December files
+    for slab in slabs:
         xr.testing.assert_identical(reference, slab)
 
-    here, there, _ = opened([paths[0], tmp_path / "gappy.nc", paths[2]])
+    with _opened_on_cluster(client, [paths[0], tmp_path / "gappy.nc", paths[2]]) as (
+            here, place):
+        there = client.gather(list(place.met.values()))
     assert isinstance(here, DataFileError) and "gap" in str(here)
-    for error in there.values():
+    for error in there:
         assert type(error) is type(here) and str(error) == str(here)
