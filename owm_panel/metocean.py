@@ -55,11 +55,14 @@ import pandas as pd
 import xarray as xr
 from scipy import integrate
 
-from . import grids, spectra
+from . import grids, netcdf, spectra
 from .constants import KNOT
 from .errors import CoverageError, DataFileError, InputError, OwmError, RouteError
 from .nomenclature import NOMENCLATURE, set_attributes
 from .route import GEOD
+
+# one HDF5 lock per process, whichever process opened a file (on a cluster: the client)
+netcdf.share_locks()
 
 __all__ = [
     "BATHYMETRY_SCHEMA",

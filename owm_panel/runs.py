@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import __version__, metocean, vessel, windows
+from . import __version__, metocean, netcdf, vessel, windows
 from .errors import DataFileError, InputError, ScenarioError
 from .route import GEOD
 from .scenario import Scenario, _keys, write_groups
@@ -1219,35 +1219,40 @@ class _Assembly:
 
     def _close(self) -> None:
         if self.nc is not None:
-            self.nc.close()
+            with netcdf.LOCK:
+                self.nc.close()
             self.nc = None
 
     def _append(self, path: Path, held=None) -> None:
         import contextlib
 
+        # netCDF4 called directly: under xarray's lock, as another thread may be reading or
+        # closing a file (the client's event loop releasing a dataset)
         if self.nc is None:
             import netCDF4
 
             # open once, not once a part: opening and closing (flushing) the file each time
             # cost ~15 ms a part, on a cluster in the one process that also schedules
-            self.nc = netCDF4.Dataset(self.tmp, "a")
-            for name, _ in self.groups:
-                target = self.nc if name is None else self.nc.groups[name]
-                target.set_auto_maskandscale(False)  # values arrive encoded already
+            with netcdf.LOCK:
+                self.nc = netCDF4.Dataset(self.tmp, "a")
+                for name, _ in self.groups:
+                    target = self.nc if name is None else self.nc.groups[name]
+                    target.set_auto_maskandscale(False)  # values arrive encoded already
         for g, (name, dim) in enumerate(self.groups):
-            target = self.nc if name is None else self.nc.groups[name]
             with (contextlib.nullcontext(held[g]) if held is not None else
                   xr.open_dataset(path, group=name, decode_timedelta=False)) as part:
-                part.load()
+                part.load()  # xarray takes the lock itself (not reentrant)
                 if name is None:
                     self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
                 offset, n = self.offsets[name], part.sizes[dim]
-                for k, v in part.variables.items():
-                    if dim not in v.dims:
-                        continue
-                    index = tuple(slice(offset, offset + n) if d == dim else slice(None)
-                                  for d in v.dims)
-                    target.variables[k][index] = _raw(v.values)
+                with netcdf.LOCK:
+                    target = self.nc if name is None else self.nc.groups[name]
+                    for k, v in part.variables.items():
+                        if dim not in v.dims:
+                            continue
+                        index = tuple(slice(offset, offset + n) if d == dim else slice(None)
+                                      for d in v.dims)
+                        target.variables[k][index] = _raw(v.values)
                 self.offsets[name] = offset + n
 
 

@@ -100,9 +100,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from owm_panel import netcdf
 from owm_panel.constants import ANTISYMMETRIC_DOFS, DOFS, KNOT
 from owm_panel.errors import DataFileError
 from owm_panel.nomenclature import set_attributes
+
+# one HDF5 lock per process, whichever process opened a file (on a cluster: the client)
+netcdf.share_locks()
 
 __all__ = [
     "HEADING_CONVENTION",

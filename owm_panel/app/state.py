@@ -43,9 +43,8 @@ import numpy as np
 import pandas as pd
 import param
 import xarray as xr
-from xarray.backends.netCDF4_ import NETCDF4_PYTHON_LOCK as NETCDF4_LOCK
 
-from .. import compare, metocean, validation, windows
+from .. import compare, metocean, netcdf, validation, windows
 from ..errors import DataFileError, OwmError, ScenarioError
 from ..nomenclature import NOMENCLATURE
 from ..route import Route
@@ -241,7 +240,7 @@ def _file_kind(path: str, size: int, mtime_ns: int) -> str:
         metocean.probe_netcdf(p, kind="data")
         # netCDF-C and HDF5 are not thread-safe: hold the locks xarray's netCDF4 backend holds
         # for its own calls (runs of other sessions read in worker threads meanwhile)
-        with NETCDF4_LOCK, netCDF4.Dataset(p) as nc:
+        with netcdf.LOCK, netCDF4.Dataset(p) as nc:
             names = set(nc.variables)
             schema = getattr(nc, "owm_panel_schema", "")
     except (OSError, RuntimeError, DataFileError):
