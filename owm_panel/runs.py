@@ -492,26 +492,17 @@ def _task(job, units, met, bathy, engines, options):
     return job.index, _run_chunk(job, units, met, bathy, engines, **options)
 
 
-def _task_files(job, units, met, bathy, engines, options, period, parts, *, guard=True):
+def _task_files(job, units, met, bathy, engines, options, period, parts):
     """A task on a worker that sees the client's files: it reads its own slab of the (lazy)
     metocean dataset and writes its own part; the result goes back too (a few hundred kB),
-    so that the client joins it without reading the part again.
-
-    ``guard``: the worker runs several tasks at once (threads). ``met`` came pickled: its
-    arrays hold locks of their own, not this process's HDF5 lock, which a part written by
-    another thread of this worker holds (HDF5 is not thread-safe), so the slab is read
-    holding that lock too. A worker of one thread needs no guard, and must not take it when
-    it opened the files itself (:meth:`_Placement.map_files`): its arrays then hold this very
-    lock, which is not reentrant.
+    so that the client joins it without reading the part again. Only on workers of one
+    thread (:func:`_workers_open_files`).
 
     ``met`` may be the dataset this worker opened itself (:func:`_worker_met`), or the error
     opening it there (the client's own open of the same files raised none: raised here)."""
-    from xarray.backends.locks import HDF5_LOCK
-
     if isinstance(met, Exception):
         raise met
-    with HDF5_LOCK if guard else contextlib.nullcontext():
-        slab = _slab(met, *period)
+    slab = _slab(met, *period)
     result = _run_chunk(job, units, slab, bathy, engines, **options)
     _store(parts, job.index, result)
     return job.index, result
@@ -626,7 +617,9 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     shared_files : bool, optional
         With a client: the workers see this machine's files (the metocean files and the
         folder of ``out``), so they read their own slabs and write their own parts. Default:
-        ``True`` when every worker runs on this machine, else this process reads and writes.
+        ``True`` when every worker runs on this machine, else this process reads and writes;
+        always ``False`` on workers of several threads (netCDF-C and HDF5 are not
+        thread-safe: ``True`` is an error there).
     notes : callable, optional
         ``notes(line)`` once per warning about states not judged as usual, after ``out`` is
         written: unknown trips and states clamped to the edge of the RAO table, in the words of
@@ -670,14 +663,13 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
                if client is not None and not isinstance(raos, Exception) else None)
     placement = None
     try:
-        # A cluster already up whose workers see these files and run one task at a time reads
-        # them (each file's reading and valid times, in parallel; ~90 % of opening 119 files),
-        # while this process probes their headers first and then merges and checks them: the
-        # same dataset, the same errors.
+        # A cluster already up whose workers see these files reads them (each file's reading
+        # and valid times, in parallel; ~90 % of opening 119 files), while this process
+        # probes their headers first and then merges and checks them: the same dataset, the
+        # same errors.
         if client is not None and (not isinstance(client, Future) or client.done()):
             ready = _resolve(client)
-            if (shared_files if shared_files is not None else _is_local(ready)) and (
-                    _single_threaded(ready)):
+            if _workers_open_files(ready, shared_files):
                 placement = _Placement(ready, len(_chunks(scenario, int(chunk_days))))
         return _run_checked(scenario, units, raos, engines, out=out, chunk_days=int(chunk_days),
                             resume=resume, client=client, progress=progress,
@@ -797,8 +789,7 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
                     progress(count, len(jobs))
         else:
             client = _resolve(client)
-            if shared_files is None:
-                shared_files = _is_local(client)
+            shared_files = _workers_open_files(client, shared_files)
             count = _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                                      placement=placement or _Placement(client, len(jobs)),
                                      scenario=scenario, progress=progress, count=count,
@@ -911,10 +902,21 @@ def close_cluster(client, cluster) -> None:
             thing.close()
 
 
-def _single_threaded(client) -> bool:
-    """Whether every worker runs one task at a time (one thread)."""
-    workers = client.scheduler_info().get("workers", {})
-    return bool(workers) and all(w.get("nthreads", 1) == 1 for w in workers.values())
+def _workers_open_files(client, shared_files) -> bool:
+    """Whether the workers read the metocean files and write the parts themselves
+    (:func:`run_chunked`'s ``shared_files``). Never on workers of several threads: two of
+    their tasks would call netCDF-C and HDF5 at once (xarray takes its lock to read and write
+    values, not to open a file or write its header), which killed such a worker (signal 11);
+    there the chunks only compute."""
+    workers = client.scheduler_info().get("workers", {}).values()
+    threads = sorted({int(w.get("nthreads", 1) or 1) for w in workers} - {1})
+    if threads:
+        if shared_files:
+            raise InputError(f"shared_files = True with workers of {threads} threads; expected "
+                             "workers of one thread (dask worker --nthreads 1): netCDF-C and "
+                             "HDF5 are not thread-safe")
+        return False
+    return bool(shared_files if shared_files is not None else _is_local(client))
 
 
 def _is_local(client) -> bool:
@@ -953,7 +955,6 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                             broadcast=True, hash=False)
     try:
         engines = scattered["engines"]
-        single = _single_threaded(client)
         pending = list(todo)
         futures = as_completed(loop=client.loop)  # this client: it need not be the default
         live = []
@@ -967,8 +968,8 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                 f = client.submit(_task_files, job, shared["units"],
                                   own_met[worker] if own_met else shared["met"],
                                   shared["bathy"], engines, shared["options"],
-                                  _period(scenario, job), parts, guard=not single, key=key,
-                                  pure=False, **where)
+                                  _period(scenario, job), parts, key=key, pure=False,
+                                  **where)
             else:
                 slab = client.scatter(_slab(met, *_period(scenario, job)), hash=False)
                 f = client.submit(_task, job, shared["units"], slab, shared["bathy"], engines,
@@ -1224,8 +1225,6 @@ class _Assembly:
             self.nc = None
 
     def _append(self, path: Path, held=None) -> None:
-        import contextlib
-
         # netCDF4 called directly: under xarray's lock, as another thread may be reading or
         # closing a file (the client's event loop releasing a dataset)
         if self.nc is None:

@@ -475,6 +475,27 @@ def test_cluster_started_in_a_thread(serial, tmp_path):
     assert cluster.result().status.name == "closed"
 
 
+
+def test_workers_of_two_threads_only_compute_identical_to_serial(serial, tmp_path):
+    """A worker that runs two chunks at once (two threads) never opens a file: netCDF-C and
+    HDF5 would be called by both at once, unlocked where xarray opens a file or writes a
+    header (such a worker was killed by signal 11 writing its parts). This process reads the
+    slabs and writes the parts: the same file as the serial run. Asking such workers to
+    read and write is refused."""
+    from distributed import Client, LocalCluster
+
+    sc, reference = serial
+    with (LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
+                       dashboard_address=None) as cluster, Client(cluster) as client):
+        out = runs.run_chunked(sc, out=tmp_path / "threads.nc", chunk_days=1, client=client)
+        with pytest.raises(InputError, match=r"shared_files = True with workers of \[2\] "
+                                             r"threads; expected workers of one thread"):
+            runs.run_chunked(sc, out=tmp_path / "refused.nc", chunk_days=1, client=client,
+                             shared_files=True)
+    assert_same_file(reference, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["threads.nc"]
+
+
 def _monthly_files(folder: Path) -> list[Path]:
     """Oct–Dec 2018 of the shipped hindcast as three monthly files (``met_0.nc`` …), and
     ``gappy.nc``: November with 20 h of waves missing (longer than ``max_gap``)."""
