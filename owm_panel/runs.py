@@ -228,11 +228,13 @@ def _copy(scenario: Scenario, **changes) -> Scenario:
 # --------------------------------------------------------------------------------------------
 
 
-def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
+def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None, fused=True):
     """Metocean opened lazily (dask, ``chunk_hours`` per block), bathymetry loaded.
 
     ``map_files``: read the metocean files elsewhere (:func:`owm_panel.metocean.open_metocean`),
-    e.g. on the workers of a cluster that see them.
+    e.g. on the workers of a cluster that see them. ``fused``: the metocean graph fused for
+    slab reads (:func:`_fused`); without, only checked and described (the workers of a
+    cluster read the slabs from their own).
 
     Returns
     -------
@@ -240,18 +242,23 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None):
         Standard metocean dataset (dask-backed) and bathymetry.
     """
     met = _open_met([scenario.path(p) for p in scenario.metocean],
-                    chunks={"time": int(chunk_hours)}, map_files=map_files)
+                    chunks={"time": int(chunk_hours)}, map_files=map_files, fused=fused)
     bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
     return met, bathy
 
 
-def _open_met(paths: list[Path], *, chunks: dict, map_files=None) -> xr.Dataset:
+def _open_met(paths: list[Path], *, chunks: dict, map_files=None, fused=True) -> xr.Dataset:
     """The metocean part of :func:`open_inputs` (also run on workers, :func:`_worker_met`)."""
     met = metocean.open_metocean(paths if len(paths) > 1 else paths[0], chunks=chunks,
                                  map_files=map_files)
-    # one fused graph layer instead of ~10 per file: selecting a chunk's slab then costs
-    # O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119 files); variable by
-    # variable, as culling costs layers × keys (119 files: 1.2 s for the dataset, 0.4 s so)
+    return _fused(met) if fused else met
+
+
+def _fused(met: xr.Dataset) -> xr.Dataset:
+    """``met`` with one fused graph layer per variable instead of ~10 per file: selecting a
+    chunk's slab then costs O(blocks), not O(files × layers) (0.55 s → 0.07 s per slab for 119
+    files). Variable by variable, as culling costs layers × keys (119 files: 1.2 s for the
+    dataset, 0.4 s so; ~0.65 s in all)."""
     met = met.copy()
     for var in met.data_vars.values():
         if isinstance(var.data, dask.array.Array):
@@ -274,6 +281,11 @@ def _worker_met(items, *read):
                              map_files=metocean.replayed_reads(items, read))
     except Exception as exc:
         return exc
+
+
+def _fetched(result):
+    """A task: ``result``, another worker's, held by this one too (:meth:`_Placement.map_files`)."""
+    return result
 
 
 def _slab(met: xr.Dataset, t0, t1) -> xr.Dataset:
@@ -734,7 +746,9 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
-                                 map_files=map_files)
+                                 map_files=map_files, fused=placement is None)
+    if placement is not None and not placement.met:
+        met = _fused(met)  # its slabs are read from this one after all (no worker yet)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -1058,17 +1072,35 @@ class _Placement:
         results stay on the workers until :meth:`release`: the file stays open in xarray's
         cache there (closed when its last dataset goes) for the slabs of those chunks. Each
         worker then opens the dataset from them (:func:`_worker_met`, :attr:`met`), while
-        this process gathers, merges and checks them."""
-        futures = [self.client.submit(function, item, pure=False,
-                                      **self.where(self.of_file(i, len(items))))
-                   for i, item in enumerate(items)]
+        this process gathers, merges and checks them.
+
+        Every result moves as soon as its file is read, not once all are: here (unpickling
+        119 of them took ~0.7 s in this process's event loop, which on a ``LocalCluster`` is
+        also the scheduler's: the workers' opening waited as long) and to the other workers
+        (a task :func:`_fetched` there for each; ~0.5 s for 60 files when the opening asked
+        for them). The first chunks of a 30-year run started 1.1–1.3 s after the last file was
+        read, not 1.9 s."""
+        from distributed import as_completed
+
+        readers = [self.of_file(i, len(items)) for i in range(len(items))]
+        futures = [self.client.submit(function, item, pure=False, **self.where(worker))
+                   for item, worker in zip(items, readers, strict=True)]
         self.kept.extend(futures)
         if items and None not in self.workers:
-            self.met = {w: self.client.submit(_worker_met, items, *futures, pure=False,
-                                              **self.where(w))
-                        for w in self.workers}
+            for w in self.workers:
+                fetched = {i: self.client.submit(_fetched, f, pure=False, **self.where(w))
+                           for i, (f, reader) in enumerate(zip(futures, readers, strict=True))
+                           if reader != w}
+                self.kept.extend(fetched.values())
+                self.met[w] = self.client.submit(
+                    _worker_met, items, *(fetched.get(i, f) for i, f in enumerate(futures)),
+                    pure=False, **self.where(w))
             self.kept.extend(self.met.values())
-        return self.client.gather(futures)
+        order = {f.key: i for i, f in enumerate(futures)}
+        results = [None] * len(futures)
+        for f, result in as_completed(futures, with_results=True):
+            results[order[f.key]] = result
+        return results
 
     @staticmethod
     def where(worker) -> dict:
@@ -1137,9 +1169,11 @@ def _nbytes(result) -> int:
 class _Assembly:
     """The output file, joined from the parts as they complete, in chunk order.
 
-    The parts are joined along ``trip`` (the grids along ``date``) one at a time: the first
-    part is written by xarray with the joined dim unlimited, each further part is appended
-    into the variables' slices with netCDF4 (peak memory: one part). Appending while the
+    The parts are joined along ``trip`` (the grids along ``date``) in chunk order: the first
+    part is written by xarray with the joined dim unlimited, the further parts are appended
+    into the variables' slices with netCDF4, results held in memory up to :attr:`BATCH` at a
+    time, a part read back from its file alone (peak memory: one part beyond the held results,
+    :attr:`HELD_BYTES`). Appending while the
     other chunks still run (on a cluster: while the workers compute) leaves only the parts
     that complete last to join at the end. The file has a temporary name until
     :meth:`finish` moves it to ``out``; :meth:`abort` removes it.
@@ -1165,13 +1199,19 @@ class _Assembly:
     #: Bytes of results held in memory for their turn; beyond, a part is read back instead.
     HELD_BYTES = 512 * 2**20
 
-    def advance(self, done, *, index=None, result=None) -> None:
+    #: Held results appended in one write per variable, up to this many and these bytes: a
+    #: write costs about the same for one part's few hundred trips as for several (~6 ms a
+    #: part of per-trip results, one by one); more bytes would make memory grow with the run.
+    BATCH, BATCH_BYTES = 8, 2**20
+
+    def advance(self, done, *, index=None, result=None, final=False) -> None:
         """Join the parts of ``done`` (chunk indices) that follow the parts joined so far.
 
         ``result``, the (trips, grid) of chunk ``index`` just stored, is joined from memory
         instead of being read back from its part (kept until its turn, up to
         :attr:`HELD_BYTES` of results: on a cluster, the chunks in flight and those a worker
-        ran ahead of the next to join, :class:`_Placement`)."""
+        ran ahead of the next to join, :class:`_Placement`). Held results are joined up to
+        :attr:`BATCH` (and :attr:`BATCH_BYTES`) at a time, a part read back alone."""
         size = 0 if result is None else _nbytes(result)
         if result is not None and index >= self.next and (
                 sum(self.held_bytes.values()) + size <= self.HELD_BYTES):
@@ -1179,19 +1219,35 @@ class _Assembly:
             self.held_bytes[index] = size
         # a local file lock, not a distributed client's (the default scheduler on a cluster)
         with dask.config.set(scheduler="threads"):
-            while self.next < len(self.files) and self.next in done:
-                held = self.held.pop(self.next, None)
-                self.held_bytes.pop(self.next, None)
-                if self.next == 0:
-                    self._first(self.files[0])
-                else:
-                    self._append(self.files[self.next], held)
-                self.next += 1
+            if self.next == 0 and 0 in done:
+                self.held.pop(0, None)
+                self.held_bytes.pop(0, None)
+                self._first(self.files[0])
+                self.next = 1
+            ready = list(itertools.takewhile(lambda i: i in done,
+                                             range(self.next, len(self.files))))
+            while ready:
+                run, size = [], 0
+                for i in itertools.takewhile(lambda i: i in self.held, ready[:self.BATCH]):
+                    if run and size + self.held_bytes[i] > self.BATCH_BYTES:
+                        break
+                    run.append(i)
+                    size += self.held_bytes[i]
+                if not run:
+                    run = ready[:1]  # not held: read back from its part
+                elif (len(run) == len(ready) < self.BATCH and not final
+                      and size + self.held_bytes[run[-1]] <= self.BATCH_BYTES):
+                    break  # room for more held results in this write: wait for them
+                self._append([(self.files[i], self.held.pop(i, None)) for i in run])
+                for i in run:
+                    self.held_bytes.pop(i, None)
+                self.next = run[-1] + 1
+                ready = ready[len(run):]
 
     def finish(self) -> list[dict]:
         """Join the remaining parts, move the file to ``out``; the parts' :func:`_note_stats`
         (their attribute, left out of ``out``)."""
-        self.advance(range(len(self.files)))
+        self.advance(range(len(self.files)), final=True)
         self._close()
         os.replace(self.tmp, self.out)
         self.tmp = None
@@ -1224,7 +1280,9 @@ class _Assembly:
                 self.nc.close()
             self.nc = None
 
-    def _append(self, path: Path, held=None) -> None:
+    def _append(self, batch: list[tuple[Path, tuple | None]]) -> None:
+        """Append consecutive parts, ``(part file, its held result or None)``, one write per
+        variable."""
         # netCDF4 called directly: under xarray's lock, as another thread may be reading or
         # closing a file (the client's event loop releasing a dataset)
         if self.nc is None:
@@ -1238,20 +1296,26 @@ class _Assembly:
                     target = self.nc if name is None else self.nc.groups[name]
                     target.set_auto_maskandscale(False)  # values arrive encoded already
         for g, (name, dim) in enumerate(self.groups):
-            with (contextlib.nullcontext(held[g]) if held is not None else
-                  xr.open_dataset(path, group=name, decode_timedelta=False)) as part:
-                part.load()  # xarray takes the lock itself (not reentrant)
-                if name is None:
-                    self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
-                offset, n = self.offsets[name], part.sizes[dim]
+            with contextlib.ExitStack() as stack:
+                parts = []
+                for path, held in batch:
+                    part = held[g] if held is not None else stack.enter_context(
+                        xr.open_dataset(path, group=name, decode_timedelta=False))
+                    part.load()  # xarray takes the lock itself (not reentrant)
+                    if name is None:
+                        self.stats.extend(json.loads(part.attrs.get(_NOTES_ATTR, "[]")))
+                    parts.append(part)
+                offset, n = self.offsets[name], sum(p.sizes[dim] for p in parts)
                 with netcdf.LOCK:
                     target = self.nc if name is None else self.nc.groups[name]
-                    for k, v in part.variables.items():
+                    for k, v in parts[0].variables.items():
                         if dim not in v.dims:
                             continue
+                        values = np.concatenate([_raw(p.variables[k].values) for p in parts],
+                                                axis=v.dims.index(dim))
                         index = tuple(slice(offset, offset + n) if d == dim else slice(None)
                                       for d in v.dims)
-                        target.variables[k][index] = _raw(v.values)
+                        target.variables[k][index] = values
                 self.offsets[name] = offset + n
 
 

@@ -118,6 +118,33 @@ class _FakeClient:
         return {"workers": {w: {} for w in self.workers}}
 
 
+
+def test_per_trip_results_joined_several_to_a_write_identical(serial, client, tmp_path,
+                                                              monkeypatch):
+    """``keep_steps=False`` (the per-trip evaluation only, as for decades of hindcast): the
+    small results of many chunks are appended several to a write (``_Assembly.BATCH``), in
+    a run here and on a cluster: the serial run's per-trip variables and window grid."""
+    sc, reference = serial
+    ref_trips, ref_grid = load_results(reference)
+    expected = ref_trips.drop_vars([k for k, v in ref_trips.variables.items()
+                                    if "step" in v.dims])
+    batches = []
+    append = runs._Assembly._append
+
+    def counted(self, batch):
+        batches.append(len(batch))
+        return append(self, batch)
+
+    monkeypatch.setattr(runs._Assembly, "_append", counted)
+    for name, where in (("here", {}), ("cluster", {"client": client})):
+        batches.clear()
+        out = runs.run_chunked(sc, out=tmp_path / f"{name}.nc", chunk_days=1,
+                               keep_steps=False, **where)
+        trips, grid = load_results(out)
+        xr.testing.assert_identical(expected, trips)
+        xr.testing.assert_identical(ref_grid, grid)
+        assert sum(batches) == 5 and max(batches) > 1, batches  # 6 chunks: 1 + the rest
+
 def test_placement_runs_of_chunks_per_worker():
     """Runs of STRIPE chunks per worker; a worker takes its own next chunk unless it is
     more than AHEAD chunks past the first one not sent (then it takes that one); a file goes
