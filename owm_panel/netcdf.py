@@ -14,9 +14,8 @@ reads on two workers of three monthly files that they had opened and released ju
 :func:`share_locks` gives xarray's locks the same token in every process. The modules that
 read NetCDF (:mod:`~owm_panel.metocean`, :mod:`~owm_panel.vessel`; the others import those)
 call it when they are imported, on the client and on every worker that unpickles one of the
-project's tasks: wherever a file was opened, its
-reads, writes and closes in a process wait for that process's one lock. :data:`LOCK` is it,
-for the project's own calls to netCDF4.
+project's tasks: wherever a file was opened, its reads, writes and closes in a process wait
+for that process's one lock. :data:`LOCK` is it, for the project's own calls to netCDF4.
 """
 
 from __future__ import annotations

@@ -746,9 +746,9 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
-                                 map_files=map_files, fused=placement is None)
-    if placement is not None and not placement.met:
-        met = _fused(met)  # its slabs are read from this one after all (no worker yet)
+                                 map_files=map_files, fused=False)
+    if placement is None or not placement.met:
+        met = _fused(met)  # the slabs are read from this one (not the workers' own)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -1226,23 +1226,28 @@ class _Assembly:
                 self.next = 1
             ready = list(itertools.takewhile(lambda i: i in done,
                                              range(self.next, len(self.files))))
-            while ready:
-                run, size = [], 0
-                for i in itertools.takewhile(lambda i: i in self.held, ready[:self.BATCH]):
-                    if run and size + self.held_bytes[i] > self.BATCH_BYTES:
-                        break
-                    run.append(i)
-                    size += self.held_bytes[i]
-                if not run:
-                    run = ready[:1]  # not held: read back from its part
-                elif (len(run) == len(ready) < self.BATCH and not final
-                      and size + self.held_bytes[run[-1]] <= self.BATCH_BYTES):
-                    break  # room for more held results in this write: wait for them
+            while ready and (run := self._batch(ready, final=final)):
                 self._append([(self.files[i], self.held.pop(i, None)) for i in run])
                 for i in run:
                     self.held_bytes.pop(i, None)
                 self.next = run[-1] + 1
                 ready = ready[len(run):]
+
+    def _batch(self, ready: list[int], *, final: bool) -> list[int]:
+        """The parts of ``ready`` (done, consecutive from :attr:`next`) to append in one write:
+        the held results at its front, up to :attr:`BATCH` and :attr:`BATCH_BYTES`, or its
+        first part alone if not held; none while all are held and there is room for more
+        (unless ``final``)."""
+        run, size = [], 0
+        for i in itertools.takewhile(lambda i: i in self.held, ready[:self.BATCH]):
+            if run and size + self.held_bytes[i] > self.BATCH_BYTES:
+                break
+            run.append(i)
+            size += self.held_bytes[i]
+        if not run:
+            return ready[:1]  # read back from its part
+        room = len(run) < self.BATCH and size + self.held_bytes[run[-1]] <= self.BATCH_BYTES
+        return [] if len(run) == len(ready) and room and not final else run
 
     def finish(self) -> list[dict]:
         """Join the remaining parts, move the file to ``out``; the parts' :func:`_note_stats`
