@@ -7,7 +7,9 @@ day, ≈ 75,000 trips), the cost per trip (slope of a linear fit of the run time
 number of trips over 0.5, 5 and 30 years), the peak memory (RSS) of each run, and the speed-up
 of a 2-worker LocalCluster over one process on 5 years (and 30 years): each cluster run between
 two single-process runs, against their mean (the machine's speed drifts), with the CPU seconds of
-the workers and the client (what the speed-up on 2 idle cores would be, whatever else runs).
+the workers and the client (what the speed-up on 2 idle cores would be, whatever else runs), and
+the machine's own ceiling: two single-process runs at once against one alone (what two busy
+cores of this machine give, whatever the split of the work).
 The cluster is started before the clock; ``owm-panel run --dask local:N`` starts it while the
 inputs open (``runs.start_local_cluster``).
 
@@ -106,16 +108,21 @@ def measure(case, workers, chunk_days):
                       "rss_mib": rss, "workers_cpu": workers_cpu, "load": load}))
 
 
-def spawn(case, *, workers=0, chunk_days=60, open_only=False):
+def spawn(case, *, workers=0, chunk_days=60, open_only=False, at_once=1):
+    """One measurement in a fresh process (JSON); ``at_once`` identical single-process runs
+    started together (a list of their JSON): what two busy cores give this machine."""
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    proc = subprocess.run(
-        [sys.executable, __file__, "--measure", case, "--workers", str(workers),
-         "--chunk-days", str(chunk_days), *(["--open-only"] if open_only else [])],
-        capture_output=True, text=True, env=env, check=False,
-    )
-    if proc.returncode != 0:
-        raise RuntimeError(f"{case}: {proc.stderr[-2000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    args = [sys.executable, __file__, "--measure", case, "--workers", str(workers),
+            "--chunk-days", str(chunk_days), *(["--open-only"] if open_only else [])]
+    procs = [subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=env) for _ in range(at_once)]
+    out = []
+    for proc in procs:
+        stdout, stderr = proc.communicate()
+        if proc.returncode != 0:
+            raise RuntimeError(f"{case}: {stderr[-2000:]}")
+        out.append(json.loads(stdout.strip().splitlines()[-1]))
+    return out if at_once > 1 else out[0]
 
 
 def main(argv=None):
@@ -178,6 +185,12 @@ def main(argv=None):
             ones.append(spawn(case, chunk_days=args.chunk_days))
             ratios.append(0.5 * (ones[-2]["seconds"] + ones[-1]["seconds"])
                           / twos[-1]["seconds"])
+        # the machine's own ceiling: two single-process runs at once (the same work twice)
+        # against one alone, bracketed by the last single run and one more
+        pair = spawn(case, chunk_days=args.chunk_days, at_once=2)
+        ones.append(spawn(case, chunk_days=args.chunk_days))
+        alone = 0.5 * (ones[-2]["seconds"] + ones[-1]["seconds"])
+        ceiling = 2 * alone / max(r["seconds"] for r in pair)
         two = min(twos, key=lambda r: r["seconds"])
         one = {"cpu": float(np.mean([r["cpu"] for r in ones])),
                "seconds": float(np.mean([r["seconds"] for r in ones]))}
@@ -188,6 +201,12 @@ def main(argv=None):
               f"against the mean of the single-process runs before and after it (one process "
               f"{walls_one} s, cluster {walls_two} s); client peak RSS "
               f"{two['rss_mib']:.0f} MiB; load average {two['load']:.2f} before it")
+        walls_pair = " and ".join(f"{r['seconds']:.1f}" for r in pair)
+        print(f"  this machine's ceiling: two single-process runs at once took {walls_pair} s "
+              f"against {alone:.1f} s alone ({np.mean([r['cpu'] for r in pair]):.1f} s CPU each"
+              f" against {np.mean([r['cpu'] for r in ones[-2:]]):.1f} s): 2 busy cores do "
+              f"{ceiling:.2f}× the work of one here; the cluster's runs reach "
+              f"{' and '.join(f'{r / ceiling:.0%}' for r in ratios)} of that")
         # CPU accounting, independent of what else runs: the work each process did
         busiest = max(two["workers_cpu"])
         lo, hi = one["cpu"] / (busiest + two["cpu"]), one["cpu"] / max(busiest, two["cpu"])

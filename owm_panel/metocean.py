@@ -1304,7 +1304,7 @@ def _remember_probes(probed: dict) -> None:
         _PROBED.update(probed)
 
 
-def _read_file_task(item):
+def read_file_task(item):
     """One file of :func:`open_metocean` with ``map_files``, where the call runs: ``(dataset
     or the reader's error, masks or the error finding them)``. ``item`` carries the probe
     results of this machine for the file, so that no child process probes it again."""
@@ -1332,26 +1332,34 @@ def replayed_reads(items: Sequence[tuple], results: Sequence[tuple]):
         _remember_probes(item[3])
 
     def map_files(function, asked):
-        if function is not _read_file_task or [a[:3] for a in asked] != [i[:3] for i in items]:
+        if function is not read_file_task or [a[:3] for a in asked] != [i[:3] for i in items]:
             raise RuntimeError("replayed_reads: asked for other files than were read")
         return results
 
     return map_files
 
 
+def cleared_items(paths, *, format="auto", chunks=None):
+    """The files of :func:`open_metocean`, in order, as items of :func:`read_file_task` (what
+    a ``map_files`` is given), each yielded as soon as the probe has cleared its file (a file
+    without an HDF5 signature at once), up to the first file the probe refused: the items are
+    then fewer than the paths, and that file (never opened anywhere) is the next one. A
+    caller reading them elsewhere starts on the first files while the probe reads the others.
+    The probe of every file should have been started (:func:`probe_many`): a file not probed
+    yet is probed alone."""
+    for p in (Path(p) for p in paths):
+        key = _probe_key(p) if p.suffix.lower() not in (".csv", ".txt") else None
+        if key is not None and _probe_all([key])[key] is not None:
+            return
+        yield (p, format, chunks, {key: None} if key else {})
+
+
 def _read_mapped(paths: list[Path], format, chunks, map_files):
     """The files of :func:`open_metocean` read by ``map_files``: ``(opened, masks by file)``,
     errors raised in the order a read here would meet them."""
-    keys = {p: _probe_key(p) for p in paths if p.suffix.lower() not in (".csv", ".txt")}
-    results = _probe_all([k for k in keys.values() if k is not None])
-    intact = []
-    for p in paths:  # up to the first file the probe refused (never opened anywhere)
-        if keys.get(p) is not None and results[keys[p]] is not None:
-            break
-        intact.append(p)
-    done = list(map_files(_read_file_task,
-                          [(p, format, chunks, {keys[p]: None} if keys.get(p) else {})
-                           for p in intact])) if intact else []
+    items = list(cleared_items(paths, format=format, chunks=chunks))
+    intact = [item[0] for item in items]
+    done = list(map_files(read_file_task, items)) if items else []
     opened, masks = [], {}
     for p, (ds, found) in zip(intact, done, strict=True):
         if isinstance(ds, Exception):

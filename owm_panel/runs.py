@@ -228,21 +228,27 @@ def _copy(scenario: Scenario, **changes) -> Scenario:
 # --------------------------------------------------------------------------------------------
 
 
-def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, map_files=None, fused=True):
-    """Metocean opened lazily (dask, ``chunk_hours`` per block), bathymetry loaded.
+def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, placement=None):
+    """Metocean opened lazily (dask, ``chunk_hours`` per block, fused for slab reads:
+    :func:`_fused`), bathymetry loaded.
 
-    ``map_files``: read the metocean files elsewhere (:func:`owm_panel.metocean.open_metocean`),
-    e.g. on the workers of a cluster that see them. ``fused``: the metocean graph fused for
-    slab reads (:func:`_fused`); without, only checked and described (the workers of a
-    cluster read the slabs from their own).
+    ``placement``: a :class:`_Placement` whose workers read the metocean files and open the
+    dataset themselves (:meth:`_Placement.open_met`); the metocean dataset returned is then
+    theirs without its data variables (the client only checks it), unless it was opened here.
 
     Returns
     -------
     (xarray.Dataset, xarray.Dataset)
         Standard metocean dataset (dask-backed) and bathymetry.
     """
-    met = _open_met([scenario.path(p) for p in scenario.metocean],
-                    chunks={"time": int(chunk_hours)}, map_files=map_files, fused=fused)
+    paths = [scenario.path(p) for p in scenario.metocean]
+    chunks = {"time": int(chunk_hours)}
+    if placement is None:
+        met = _open_met(paths, chunks=chunks)
+    else:
+        met = placement.open_met(paths, chunks=chunks)
+        if not placement.met:
+            met = _fused(met)  # opened here: the slabs are read from it
     bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
     return met, bathy
 
@@ -268,13 +274,12 @@ def _fused(met: xr.Dataset) -> xr.Dataset:
 
 def _worker_met(items, *read):
     """A task: the run's lazy metocean dataset, opened on a worker from the results ``read``
-    of the reading tasks of ``items`` (:meth:`_Placement.map_files`; those of the other
+    of the reading tasks of ``items`` (:meth:`_Placement.open_met`; those of the other
     workers' files come over) by the client's own code (:func:`_open_met`, the files and
-    chunks the items name): the same dataset, kept there for this worker's slabs, while the
-    client still merges and checks the files. Nothing to send but the reading tasks' results
-    (the merged dataset's ~7,000 graph tasks took ~1.4 s to scatter, with the workers idle).
-    An error is returned, not raised (the client's own open raises it, in its words; a file
-    the probe refused is not among the items, and the client raises for it)."""
+    chunks the items name), kept there for this worker's slabs. Nothing to send but the
+    reading tasks' results (the merged dataset's ~7,000 graph tasks took ~1.4 s to scatter,
+    with the workers idle). An error is returned, not raised: the client raises it
+    (:func:`_described`)."""
     try:
         with dask.config.set(scheduler="sync"):  # here: never the cluster's scheduler
             return _open_met([item[0] for item in items], chunks=items[0][2],
@@ -283,8 +288,15 @@ def _worker_met(items, *read):
         return exc
 
 
+def _described(met):
+    """A task: what the client checks of a worker's metocean dataset (:func:`_worker_met`):
+    its coordinates and attributes, without its data variables (their graphs are what costs
+    to send), or the error opening it."""
+    return met if isinstance(met, Exception) else met.drop_vars(list(met.data_vars))
+
+
 def _fetched(result):
-    """A task: ``result``, another worker's, held by this one too (:meth:`_Placement.map_files`)."""
+    """A task: ``result``, another worker's, held by this one too (:meth:`_Placement.open_met`)."""
     return result
 
 
@@ -742,13 +754,10 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     reading them, raised after the metocean checks); ``engines`` is the future of
     :func:`_engines_soon` on a cluster, else ``None`` (built here); ``placement``: the
     :class:`_Placement` whose workers read the metocean files, else ``None`` (read here)."""
-    map_files = None if placement is None else placement.map_files
     # dask blocks of at least a month: small chunks of days must not mean tiny blocks
     with dask.config.set(scheduler="threads"):  # the checks of the files: here, not on workers
         met, bathy = open_inputs(scenario, chunk_hours=24 * max(chunk_days + 2, 31),
-                                 map_files=map_files, fused=False)
-    if placement is None or not placement.met:
-        met = _fused(met)  # the slabs are read from this one (not the workers' own)
+                                 placement=placement)
     # land or no depth on any track: refused up front, as Scenario.run does
     for _, sites in units[:1]:
         for sname, sc in sites:
@@ -803,7 +812,10 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
                     progress(count, len(jobs))
         else:
             client = _resolve(client)
-            shared_files = _workers_open_files(client, shared_files)
+            # the workers that opened the metocean dataset read their slabs from it (this
+            # process holds its coordinates only)
+            shared_files = bool(placement is not None and placement.met) or _workers_open_files(
+                client, shared_files)
             count = _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
                                      placement=placement or _Placement(client, len(jobs)),
                                      scenario=scenario, progress=progress, count=count,
@@ -962,7 +974,7 @@ def _run_distributed(client, todo, units, met, bathy, scattered, options, parts,
 
     # what every task needs goes to every worker once: bathymetry, the plan (its scenarios
     # unpickle in ~3 ms), the options, and the lazy metocean dataset unless the workers
-    # opened their own (_Placement.map_files)
+    # opened their own (_Placement.open_met)
     common = {"bathy": bathy, "units": units, "options": options}
     own_met = placement.met if shared_files else {}
     shared = client.scatter(common | ({"met": met} if shared_files and not own_met else {}),
@@ -1036,9 +1048,10 @@ class _Placement:
     took 14.5 s of CPU against 10.4 s in one process; placed so, 11.8 s.
 
     Each worker then opens the run's metocean dataset itself from the datasets read
-    (:func:`_worker_met`, the other workers' come over), while this process gathers, merges
-    and checks them: sent from here, the merged dataset (~7,000 graph tasks for 119 files)
-    took ~1.4 s to scatter with the workers idle, and the first chunk started ~1.4 s later.
+    (:meth:`open_met`, :func:`_worker_met`; the other workers' come over), and this process
+    checks its coordinates: sent from here, the merged dataset (~7,000 graph tasks for 119
+    files) took ~1.4 s to scatter with the workers idle, and the first chunk started ~1.4 s
+    later.
 
     Parameters
     ----------
@@ -1064,43 +1077,51 @@ class _Placement:
         self.n_chunks = max(int(n_chunks), 1)
         self.kept: list = []
         #: Per worker, the future of its own metocean dataset (:func:`_worker_met`), once
-        #: :meth:`map_files` ran
+        #: :meth:`open_met` ran
         self.met: dict = {}
 
-    def map_files(self, function, items) -> list:
-        """``open_metocean``'s ``map_files``: each file read by the worker of its chunks. The
-        results stay on the workers until :meth:`release`: the file stays open in xarray's
-        cache there (closed when its last dataset goes) for the slabs of those chunks. Each
-        worker then opens the dataset from them (:func:`_worker_met`, :attr:`met`), while
-        this process gathers, merges and checks them.
+    def open_met(self, paths: list[Path], *, chunks: dict) -> xr.Dataset:
+        """The run's metocean dataset, opened on every worker (:attr:`met`) from the files
+        read there: returned here as its coordinates and attributes (what this process
+        checks), or its error raised here, the error a read in this process raises.
 
-        Every result moves as soon as its file is read, not once all are: here (unpickling
-        119 of them took ~0.7 s in this process's event loop, which on a ``LocalCluster`` is
-        also the scheduler's: the workers' opening waited as long) and to the other workers
-        (a task :func:`_fetched` there for each; ~0.5 s for 60 files when the opening asked
-        for them). The first chunks of a 30-year run started 1.1–1.3 s after the last file was
-        read, not 1.9 s."""
-        from distributed import as_completed
-
-        readers = [self.of_file(i, len(items)) for i in range(len(items))]
-        futures = [self.client.submit(function, item, pure=False, **self.where(worker))
-                   for item, worker in zip(items, readers, strict=True)]
-        self.kept.extend(futures)
-        if items and None not in self.workers:
-            for w in self.workers:
-                fetched = {i: self.client.submit(_fetched, f, pure=False, **self.where(w))
-                           for i, (f, reader) in enumerate(zip(futures, readers, strict=True))
-                           if reader != w}
-                self.kept.extend(fetched.values())
-                self.met[w] = self.client.submit(
-                    _worker_met, items, *(fetched.get(i, f) for i, f in enumerate(futures)),
-                    pure=False, **self.where(w))
-            self.kept.extend(self.met.values())
-        order = {f.key: i for i, f in enumerate(futures)}
-        results = [None] * len(futures)
-        for f, result in as_completed(futures, with_results=True):
-            results[order[f.key]] = result
-        return results
+        Each file is read by the worker of its chunks as soon as the probe has cleared it
+        (:func:`metocean.cleared_items`: with 119 files the reads start at 0.25 s, not once
+        the probe has read every header, ~1 s), and its result goes to the other workers as
+        soon as it is read (a task :func:`_fetched` there for each; without them the first
+        chunks started ~1 s later); each worker then opens the dataset itself
+        (:func:`_worker_met`). Nothing of the files comes here: gathering the 119 read
+        results and merging them again took this process ~1.5 s of CPU while the workers
+        read (4.3 s in all during a 30-year run, now 2.8 s). With a file the probe refused,
+        or no worker yet, the results come here and the dataset is opened here (its own
+        error, or the whole lazy dataset)."""
+        client, n = self.client, len(paths)
+        items, reads = [], []
+        for item in metocean.cleared_items(paths, chunks=chunks):
+            reads.append(client.submit(metocean.read_file_task, item, pure=False,
+                                       **self.where(self.of_file(len(items), n))))
+            items.append(item)
+        self.kept.extend(reads)
+        if len(items) < n or None in self.workers:
+            results = client.gather(reads)
+            return _open_met(paths, chunks=chunks, fused=False,
+                             map_files=metocean.replayed_reads(items, results))
+        readers = [self.of_file(i, n) for i in range(n)]
+        for w in self.workers:
+            fetched = {i: client.submit(_fetched, f, pure=False, **self.where(w))
+                       for i, (f, reader) in enumerate(zip(reads, readers, strict=True))
+                       if reader != w}
+            self.kept.extend(fetched.values())
+            self.met[w] = client.submit(_worker_met, items,
+                                        *(fetched.get(i, f) for i, f in enumerate(reads)),
+                                        pure=False, **self.where(w))
+        self.kept.extend(self.met.values())
+        first = self.workers[0]
+        described = client.submit(_described, self.met[first], pure=False,
+                                  **self.where(first)).result()
+        if isinstance(described, Exception):
+            raise described
+        return described
 
     @staticmethod
     def where(worker) -> dict:
@@ -1109,7 +1130,7 @@ class _Placement:
         return {} if worker is None else {"workers": [worker], "allow_other_workers": True}
 
     def release(self) -> None:
-        """Let the workers drop the files read by :meth:`map_files` (and close them)."""
+        """Let the workers drop the files read by :meth:`open_met` (and close them)."""
         if self.kept:
             self.client.cancel(self.kept)
             self.kept, self.met = [], {}

@@ -599,15 +599,18 @@ def _count_probe_children(on: bool) -> None:
 
 @contextlib.contextmanager
 def _opened_on_cluster(client, files):
-    """Open ``files`` as ``run_chunked`` does on a cluster up before the run: yield the
-    client's dataset (or its error) and the placement, whose workers opened theirs."""
+    """Open ``files`` as ``run_chunked`` does on a cluster up before the run: yield what the
+    client holds of the dataset (or its error) and the placement, whose workers opened it."""
     import dask
+
+    from owm_panel import metocean
 
     place = runs._Placement(client, 4)
     try:
+        metocean.probe_many(files)
         with dask.config.set(scheduler="threads"):
             try:
-                here = runs._open_met(files, chunks={"time": 744}, map_files=place.map_files)
+                here = place.open_met(files, chunks={"time": 744})
             except DataFileError as exc:
                 here = exc
         yield here, place
@@ -617,14 +620,16 @@ def _opened_on_cluster(client, files):
 
 def test_workers_open_the_same_metocean_dataset_from_the_files_they_read(client, tmp_path):
     """A cluster up before the run opens the metocean dataset on each worker from the
-    results of the reading tasks (``runs._worker_met``), while the client merges and checks
-    them. Each worker's is identical to the client's, a slab read there is too, no probe
-    child process runs there, and a bad file's error comes back as the client's own error
-    (returned, not raised on the worker)."""
+    results of the reading tasks (``runs._worker_met``); the client gets its coordinates and
+    attributes only. Each worker's is identical to the dataset opened in one process, a slab
+    read there is too, no probe child process runs there, and the error of a bad file is
+    raised by the client as one process raises it (returned, not raised, on the workers),
+    also for a file the probe refused (never opened: the client opens the others itself)."""
     from owm_panel import metocean
 
     paths = _monthly_files(tmp_path)
     period = np.datetime64("2018-11-29"), np.datetime64("2018-12-02")
+    serial = runs._open_met(paths, chunks={"time": 744})
     client.run(_count_probe_children, True)
     try:
         with _opened_on_cluster(client, paths) as (here, place):
@@ -637,19 +642,25 @@ def test_workers_open_the_same_metocean_dataset_from_the_files_they_read(client,
     finally:
         client.run(_count_probe_children, False)
     assert set(children.values()) == {0}
+    xr.testing.assert_identical(here, serial.drop_vars(list(serial.data_vars)))
+    assert not here.data_vars and here.attrs["sources"] == serial.attrs["sources"]
     for met in there:
-        xr.testing.assert_identical(here, met)
-    reference = runs._slab(here, *period)
+        xr.testing.assert_identical(serial, met)
+    reference = runs._slab(serial, *period)
     assert reference.sizes["time"] > 72  # across the November/December files
     for slab in slabs:
         xr.testing.assert_identical(reference, slab)
 
-    with _opened_on_cluster(client, [paths[0], tmp_path / "gappy.nc", paths[2]]) as (
-            here, place):
-        there = client.gather(list(place.met.values()))
-    assert isinstance(here, DataFileError) and "gap" in str(here)
-    for error in there:
-        assert type(error) is type(here) and str(error) == str(here)
+    (tmp_path / "corrupt.nc").write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(4096))
+    for files, match in (([paths[0], tmp_path / "gappy.nc", paths[2]], r"gap"),
+                         ([paths[0], paths[1], tmp_path / "corrupt.nc"], r"corrupt\.nc")):
+        with pytest.raises(DataFileError, match=match) as local:
+            runs._open_met(files, chunks={"time": 744})
+        with _opened_on_cluster(client, files) as (here, place):
+            there = client.gather(list(place.met.values()))
+        assert type(here) is type(local.value) and str(here) == str(local.value)
+        for error in there:
+            assert type(error) is type(here) and str(error) == str(here)
 
 
 def _hold_hdf5_lock(hold: bool) -> None:
