@@ -1387,19 +1387,24 @@ def _join_masks(groups: Mapping[str, list[tuple[Path, xr.Dataset]]], masks: dict
 def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
     """The files that supply one group in time order, checked to join in time: no overlap, the
     same grid."""
-    # through .variables: a DataArray per lookup cost 0.3 s for 119 files
-    parts = sorted(parts, key=lambda p: p[1].variables["time"].values[0])
-    for (pa, a), (pb, b) in itertools.pairwise(parts):
-        va, vb = a.variables, b.variables
-        if vb["time"].values[0] <= va["time"].values[-1]:
+    # each file's times and grid read once (through .variables: a DataArray per lookup cost
+    # 0.3 s for 119 files, and every .values of an index another copy)
+    def grid(ds):
+        v = ds.variables
+        return {dim: v[dim].values if dim in ds.dims else None for dim in (*_SPATIAL, "member")}
+
+    times = {id(d): d.variables["time"].values for _, d in parts}
+    parts = sorted(parts, key=lambda p: times[id(p[1])][0])
+    grids = [grid(d) for _, d in parts]
+    for ((pa, a), ga), ((pb, b), gb) in itertools.pairwise(zip(parts, grids, strict=True)):
+        if times[id(b)][0] <= times[id(a)][-1]:
             raise DataFileError(
                 f"metocean files '{_name(pa)}' and '{_name(pb)}' both give {name} at "
-                f"{_timestamp(vb['time'].values[0])}; expected one source per group and time"
+                f"{_timestamp(times[id(b)][0])}; expected one source per group and time"
             )
         for dim in (*_SPATIAL, "member"):
-            same = (dim in a.dims) == (dim in b.dims) and (
-                dim not in a.dims or np.array_equal(va[dim].values, vb[dim].values)
-            )
+            same = (ga[dim] is None) == (gb[dim] is None) and (
+                ga[dim] is None or np.array_equal(ga[dim], gb[dim]))
             if not same:
                 raise DataFileError(
                     f"metocean files '{_name(pa)}' and '{_name(pb)}' give {name} on different "
@@ -1570,7 +1575,8 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
     # its error is raised after the gaps of the groups before it were checked (as one by one)
     joined: list[tuple[str, object]] = []
     for name, variables in GROUPS.items():
-        parts = [(p, d[list(variables)].assign_attrs(d.attrs)) for p, d in opened
+        # (selecting variables keeps the attributes: no copy more per file)
+        parts = [(p, d[list(variables)]) for p, d in opened
                  if all(v in d for v in variables)]  # fmt: skip
         if not parts:
             continue

@@ -725,3 +725,34 @@ def test_lazy_blocks_are_whole_chunks_of_the_file():
     assert set(lazy["hs_sea"].chunks[0][:-1]) == {744}
     assert set(more["hs_sea"].chunks[0][:-1]) == {2 * 744}
     xr.testing.assert_identical(lazy.load(), metocean.open_metocean(path))
+
+
+def test_monthly_files_join_in_time_in_any_order_and_only_on_one_grid(tmp_path):
+    """Files that each give a month of the same group are joined in time whatever order they
+    are listed in (the values of the whole file; the sources named as listed); a file on
+    another grid is
+    refused naming both files and the coordinate, as is a file that overlaps another."""
+    path = Path(__file__).resolve().parents[1] / "sample_data" / "horns_rev3_hindcast.nc"
+    whole = metocean.open_metocean(path)
+    months = []
+    with xr.open_dataset(path) as ds:
+        for i, (a, b) in enumerate((("2018-10-01", "2018-10-31T23"),
+                                    ("2018-11-01", "2018-11-30T23"),
+                                    ("2018-12-01", "2019-04-01T00"))):
+            months.append(tmp_path / f"m{i}.nc")
+            ds.sel(time=slice(a, b)).to_netcdf(months[-1])
+        shifted = ds.sel(time=slice("2018-11-01", "2018-11-30T23"))
+        shifted = shifted.assign_coords(latitude=shifted["latitude"] + 0.01)
+        shifted.to_netcdf(tmp_path / "shifted.nc")
+    for order in (months, months[::-1], [months[1], months[2], months[0]]):
+        joined = metocean.open_metocean(order).load()
+        xr.testing.assert_equal(joined, whole)  # values, coordinates
+        assert joined.attrs["sources"].startswith("waves: " + ", ".join(
+            f"{p.name} (owm_panel)" for p in order) + "; wind: ")  # as listed
+    with pytest.raises(DataFileError, match=r"^metocean files 'm0\.nc' and 'shifted\.nc' give "
+                                            r"waves on different 'latitude' coordinates; "
+                                            r"expected the same grid"):
+        metocean.open_metocean([months[2], tmp_path / "shifted.nc", months[0]])
+    with pytest.raises(DataFileError, match=r"^metocean files 'm1\.nc' and 'shifted\.nc' both "
+                                            r"give waves at 2018-11-01T00:00"):
+        metocean.open_metocean([months[0], months[1], tmp_path / "shifted.nc"])
