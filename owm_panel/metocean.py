@@ -1388,29 +1388,26 @@ def _sort_parts(parts: list[tuple[Path, xr.Dataset]], name: str):
     """The files that supply one group in time order, checked to join in time: no overlap, the
     same grid."""
     # each file's times and grid read once (through .variables: a DataArray per lookup cost
-    # 0.3 s for 119 files, and every .values of an index another copy)
-    def grid(ds):
-        v = ds.variables
-        return {dim: v[dim].values if dim in ds.dims else None for dim in (*_SPATIAL, "member")}
+    # 0.3 s for 119 files, and every .values of an index is another copy)
+    def described(part):
+        v, dims = part[1].variables, part[1].dims
+        return part, v["time"].values, [v[d].values if d in dims else None
+                                        for d in (*_SPATIAL, "member")]
 
-    times = {id(d): d.variables["time"].values for _, d in parts}
-    parts = sorted(parts, key=lambda p: times[id(p[1])][0])
-    grids = [grid(d) for _, d in parts]
-    for ((pa, a), ga), ((pb, b), gb) in itertools.pairwise(zip(parts, grids, strict=True)):
-        if times[id(b)][0] <= times[id(a)][-1]:
+    ordered = sorted(map(described, parts), key=lambda d: d[1][0])
+    for ((pa, _), ta, ga), ((pb, _), tb, gb) in itertools.pairwise(ordered):
+        if tb[0] <= ta[-1]:
             raise DataFileError(
                 f"metocean files '{_name(pa)}' and '{_name(pb)}' both give {name} at "
-                f"{_timestamp(times[id(b)][0])}; expected one source per group and time"
+                f"{_timestamp(tb[0])}; expected one source per group and time"
             )
-        for dim in (*_SPATIAL, "member"):
-            same = (ga[dim] is None) == (gb[dim] is None) and (
-                ga[dim] is None or np.array_equal(ga[dim], gb[dim]))
-            if not same:
+        for dim, a, b in zip((*_SPATIAL, "member"), ga, gb, strict=True):
+            if (a is None) != (b is None) or (a is not None and not np.array_equal(a, b)):
                 raise DataFileError(
                     f"metocean files '{_name(pa)}' and '{_name(pb)}' give {name} on different "
                     f"'{dim}' coordinates; expected the same grid to join them in time"
                 )
-    return parts
+    return [part for part, _, _ in ordered]
 
 
 def _is_dask(array) -> bool:
@@ -1575,7 +1572,7 @@ def open_metocean(paths, *, format="auto", time_step=None, max_gap=DEFAULT_MAX_G
     # its error is raised after the gaps of the groups before it were checked (as one by one)
     joined: list[tuple[str, object]] = []
     for name, variables in GROUPS.items():
-        # (selecting variables keeps the attributes: no copy more per file)
+        # (the selection keeps the file's attributes: no further copy)
         parts = [(p, d[list(variables)]) for p, d in opened
                  if all(v in d for v in variables)]  # fmt: skip
         if not parts:

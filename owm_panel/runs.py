@@ -234,7 +234,8 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, placement=None):
 
     ``placement``: a :class:`_Placement` whose workers read the metocean files and open the
     dataset themselves (:meth:`_Placement.open_met`); the metocean dataset returned is then
-    theirs without its data variables (the client only checks it), unless it was opened here.
+    theirs without its data variables (this process only checks it), unless it was opened
+    here.
 
     Returns
     -------
@@ -243,21 +244,16 @@ def open_inputs(scenario: Scenario, *, chunk_hours=24 * 31, placement=None):
     """
     paths = [scenario.path(p) for p in scenario.metocean]
     chunks = {"time": int(chunk_hours)}
-    if placement is None:
-        met = _open_met(paths, chunks=chunks)
-    else:
-        met = placement.open_met(paths, chunks=chunks)
-        if not placement.met:
-            met = _fused(met)  # opened here: the slabs are read from it
+    met = (_open_met(paths, chunks=chunks) if placement is None
+           else placement.open_met(paths, chunks=chunks))
     bathy = metocean.open_bathymetry(scenario.path(scenario.bathymetry)).load()
     return met, bathy
 
 
-def _open_met(paths: list[Path], *, chunks: dict, map_files=None, fused=True) -> xr.Dataset:
+def _open_met(paths: list[Path], *, chunks: dict, map_files=None) -> xr.Dataset:
     """The metocean part of :func:`open_inputs` (also run on workers, :func:`_worker_met`)."""
-    met = metocean.open_metocean(paths if len(paths) > 1 else paths[0], chunks=chunks,
-                                 map_files=map_files)
-    return _fused(met) if fused else met
+    return _fused(metocean.open_metocean(paths if len(paths) > 1 else paths[0], chunks=chunks,
+                                         map_files=map_files))
 
 
 def _fused(met: xr.Dataset) -> xr.Dataset:
@@ -688,9 +684,9 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
     placement = None
     try:
         # A cluster already up whose workers see these files reads them (each file's reading
-        # and valid times, in parallel; ~90 % of opening 119 files), while this process
-        # probes their headers first and then merges and checks them: the same dataset, the
-        # same errors.
+        # and valid times, in parallel; ~90 % of opening 119 files) as this process's probe
+        # clears their headers, and each worker opens the dataset from them; this process
+        # checks its coordinates and raises its errors: the same dataset, the same errors.
         if client is not None and (not isinstance(client, Future) or client.done()):
             ready = _resolve(client)
             if _workers_open_files(ready, shared_files):
@@ -1092,21 +1088,20 @@ class _Placement:
         chunks started ~1 s later); each worker then opens the dataset itself
         (:func:`_worker_met`). Nothing of the files comes here: gathering the 119 read
         results and merging them again took this process ~1.5 s of CPU while the workers
-        read (4.3 s in all during a 30-year run, now 2.8 s). With a file the probe refused,
+        read (its CPU in a 30-year run: 4.3 s so, 2.8 s without). With a file the probe refused,
         or no worker yet, the results come here and the dataset is opened here (its own
-        error, or the whole lazy dataset)."""
+        error, or the whole lazy dataset, fused for the slabs read here)."""
         client, n = self.client, len(paths)
-        items, reads = [], []
+        items, reads, readers = [], [], []
         for item in metocean.cleared_items(paths, chunks=chunks):
+            readers.append(self.of_file(len(items), n))
             reads.append(client.submit(metocean.read_file_task, item, pure=False,
-                                       **self.where(self.of_file(len(items), n))))
+                                       **self.where(readers[-1])))
             items.append(item)
         self.kept.extend(reads)
         if len(items) < n or None in self.workers:
-            results = client.gather(reads)
-            return _open_met(paths, chunks=chunks, fused=False,
-                             map_files=metocean.replayed_reads(items, results))
-        readers = [self.of_file(i, n) for i in range(n)]
+            return _open_met(paths, chunks=chunks,
+                             map_files=metocean.replayed_reads(items, client.gather(reads)))
         for w in self.workers:
             fetched = {i: client.submit(_fetched, f, pure=False, **self.where(w))
                        for i, (f, reader) in enumerate(zip(reads, readers, strict=True))
@@ -1194,10 +1189,9 @@ class _Assembly:
     part is written by xarray with the joined dim unlimited, the further parts are appended
     into the variables' slices with netCDF4, results held in memory up to :attr:`BATCH` at a
     time, a part read back from its file alone (peak memory: one part beyond the held results,
-    :attr:`HELD_BYTES`). Appending while the
-    other chunks still run (on a cluster: while the workers compute) leaves only the parts
-    that complete last to join at the end. The file has a temporary name until
-    :meth:`finish` moves it to ``out``; :meth:`abort` removes it.
+    :attr:`HELD_BYTES`). Appending while the other chunks still run (on a cluster: while the
+    workers compute) leaves only the parts that complete last to join at the end. The file
+    has a temporary name until :meth:`finish` moves it to ``out``; :meth:`abort` removes it.
 
     Parameters
     ----------

@@ -118,7 +118,6 @@ class _FakeClient:
         return {"workers": {w: {} for w in self.workers}}
 
 
-
 def test_per_trip_results_joined_several_to_a_write_identical(serial, client, tmp_path,
                                                               monkeypatch):
     """``keep_steps=False`` (the per-trip evaluation only, as for decades of hindcast): the
@@ -144,6 +143,7 @@ def test_per_trip_results_joined_several_to_a_write_identical(serial, client, tm
         xr.testing.assert_identical(expected, trips)
         xr.testing.assert_identical(ref_grid, grid)
         assert sum(batches) == 5 and max(batches) > 1, batches  # 6 chunks: 1 + the rest
+
 
 def test_placement_runs_of_chunks_per_worker():
     """Runs of STRIPE chunks per worker; a worker takes its own next chunk unless it is
@@ -502,7 +502,6 @@ def test_cluster_started_in_a_thread(serial, tmp_path):
     assert cluster.result().status.name == "closed"
 
 
-
 def test_workers_of_two_threads_only_compute_identical_to_serial(serial, tmp_path):
     """A worker that runs two chunks at once (two threads) never opens a file: netCDF-C and
     HDF5 would be called by both at once, unlocked where xarray opens a file or writes a
@@ -659,6 +658,8 @@ def test_workers_open_the_same_metocean_dataset_from_the_files_they_read(client,
         with _opened_on_cluster(client, files) as (here, place):
             there = client.gather(list(place.met.values()))
         assert type(here) is type(local.value) and str(here) == str(local.value)
+        # a file the probe refused is opened nowhere: the workers open no dataset then
+        assert len(there) == (0 if "corrupt" in match else 2)
         for error in there:
             assert type(error) is type(here) and str(error) == str(here)
 
