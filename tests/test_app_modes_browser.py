@@ -204,28 +204,15 @@ def test_a_refused_drag_leaves_the_planned_route_on_the_map(offline_page):
     shot(page, "body", "refused_drag")
 
 
-@pytest.fixture(scope="module")
-def second(app, browser):
-    """A second page of the module's server, for the scenario switches. (On the first page,
-    after the changes above, a switch made the browser fetch Panel's loading.css and
-    markdown.css from its CDN: a defect left open, see docs/app.md.)"""
-    opened = open_page(browser, app["server"], timeout=TIMEOUT)
-    yield {**opened, "server": app["server"]}
-    opened["context"].close()
-
-
-@pytest.fixture
-def second_page(second):
-    before = len(second["blocked"])
-    yield second["page"]
-    assert second["blocked"][before:] == [], "the page asked for resources off the machine"
-    assert second["errors"] == []
-
-
-def test_the_data_card_follows_the_scenario_switch(second_page):
-    """Switching to the hindcast scenario: the metocean chooser shows the hindcast file, the
-    file the results come from (it kept the forecast's)."""
-    page = second_page
+def test_the_data_card_follows_the_scenario_switch(offline_page):
+    """Switching to the hindcast scenario, on the page that has taken every change above and
+    shown the Comparison tab: the metocean chooser shows the hindcast file, the file the
+    results come from (it kept the forecast's); and the re-drawn page asks for nothing off
+    the machine (it fetched Panel's stylesheets from its CDN when hidden tabs were updated
+    while detached)."""
+    page = offline_page
+    tab(page, "Comparison")
+    tab(page, "Plan")
     sc = Scenario.from_toml(DEFAULT_SCENARIO.with_name("horns_rev3_hindcast.toml"))
     want = [sc.path(p).name for p in sc.metocean]
     before = status(page)
@@ -237,12 +224,16 @@ def test_the_data_card_follows_the_scenario_switch(second_page):
     metocean = page.locator(".bk-input-group", has_text="Metocean data").locator("select")
     shown = metocean.first.evaluate("s => [...s.selectedOptions].map(o => o.textContent)")
     assert [s.split("/")[-1] for s in shown] == want, shown
+    tab(page, "Comparison")  # drawn again after the switch
+    page.locator(".owm-calibration", has_text="Comparison with Hs thresholds").wait_for()
+    page.wait_for_load_state("networkidle")
+    tab(page, "Plan")
 
 
-def test_route_choice_mode_shows_the_candidates(second_page):
+def test_route_choice_mode_shows_the_candidates(offline_page):
     """The route-choice sample: its candidate routes on the map and the route-choice tab ready
     to compare them (screenshots of the mode)."""
-    page = second_page
+    page = offline_page
     before = status(page)
     chooser = page.locator(".owm-scenario select")
     label = next(t for t in chooser.locator("option").all_inner_texts()

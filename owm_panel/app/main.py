@@ -127,14 +127,11 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
                              styles={"flex": "1 1 460px"}),
                    flex_wrap="wrap", sizing_mode="stretch_width"),
         trip_slot, sizing_mode="stretch_width")
-    # dynamic: only the visible tab is in the page, so every update touches fewer models
     page.main.append(StaleNotice(state))
-    page.main.append(pn.Tabs(("Plan", plan), ("Comparison with Hs thresholds",
-                                               ComparisonView(state)),
-                             ("Route choice", RouteChoiceView(state, routes)),
-                             ("Validation", ValidationView(state, validation)),
-                             dynamic=True, sizing_mode="stretch_width",
-                             css_classes=["owm-tabs"]))
+    page.main.append(_tabs(("Plan", plan),
+                           ("Comparison with Hs thresholds", ComparisonView(state)),
+                           ("Route choice", RouteChoiceView(state, routes)),
+                           ("Validation", ValidationView(state, validation))))
 
     def first_run():
         # Start the first simulation once the page is shown, never in the page's construction.
@@ -156,6 +153,32 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     page.app_state = state
     page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation}
     return page
+
+
+def _tabs(first, *others) -> pn.Tabs:
+    """Tabs: the first (the plan) always in the page, each other one only while it is shown:
+    its view is taken out of its slot (its Bokeh models released) when another tab is chosen
+    and put back when its own is.
+
+    Fewer models in the page make every change cheaper. Panel's ``Tabs(dynamic=True)`` also
+    leaves hidden tabs out, but keeps their models detached and still updates them: a Markdown
+    pane updated while detached gets its stylesheets at Panel's CDN address, which the browser
+    then fetches when the tab is drawn again (offline, those requests fail).
+    """
+    slots = {i: pn.Column(sizing_mode="stretch_width") for i in range(1, len(others) + 1)}
+    widget = pn.Tabs(first, *((name, slots[i]) for i, (name, _) in enumerate(others, 1)),
+                     sizing_mode="stretch_width", css_classes=["owm-tabs"])
+
+    def show(event):
+        for i, (_, view) in enumerate(others, 1):
+            slot = slots[i]
+            if i == event.new:
+                slot.objects = [view]
+            elif slot.objects:
+                slot.objects = []
+
+    widget.param.watch(show, ["active"])
+    return widget
 
 
 #: The plan state of every session not yet freed (a weak set: it holds none of them).
