@@ -43,6 +43,7 @@ from owm_panel.app.state import (
     cached_runs,
     start_warm_up,
 )
+from owm_panel.app.state.new_plan import NewPlanState
 from owm_panel.app.views import (
     AdaptationView,
     ComparisonView,
@@ -98,7 +99,8 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # server's first page waits for the warm-up run (blocking the server's loop only then).
     served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
     state.run_cached(wait_s=WARM_UP_WAIT_S if served else 0.0)
-    controls = Controls(state)
+    new_plan = NewPlanState(state)  # the data card's new plan; its port and site clicked on the map
+    controls = Controls(state, new_plan=new_plan)
     adaptation = AdaptationState(state)
     routes, validation = RouteChoiceState(state), ValidationState(state)
     # A phone lays the page out at its own width (the viewport meta tag) and opens with the
@@ -122,7 +124,7 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # The window grid beside the map where the screen is wide enough for both, else below it
     # (a flex box that wraps), never squeezed into a narrow column.
     plan = pn.Column(
-        pn.FlexBox(pn.Column(MapView(state), WhyView(state), width=700),
+        pn.FlexBox(pn.Column(MapView(state, picker=new_plan), WhyView(state), width=700),
                    pn.Column(WindowsView(state), sizing_mode="stretch_width", min_width=460,
                              styles={"flex": "1 1 460px"}),
                    flex_wrap="wrap", sizing_mode="stretch_width"),
@@ -154,7 +156,8 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
             pn.state.onload(first_run)
         pn.state.on_session_destroyed(_collect_later)
     page.app_state = state
-    page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation}
+    page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation,
+                      "new_plan": new_plan}
     return page
 
 

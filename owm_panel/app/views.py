@@ -36,6 +36,7 @@ import param
 from .. import windows
 from ..errors import OwmError
 from . import plots
+from .new_plan_view import NewPlanView, picked_markers
 from .state import MAX_UPLOAD_BYTES, PlanState
 from .study_views import AdaptationView, RouteChoiceView, ValidationView
 
@@ -72,15 +73,21 @@ class MapView(pn.viewable.Viewer):
     """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
     waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time."""
 
-    def __init__(self, state: PlanState, **params):
+    def __init__(self, state: PlanState, *, picker=None, **params):
         super().__init__(**params)
         self.state = state
         self._shown = None
+        # the new plan's card (NewPlanState): while its ``pick`` is the port or the site, a
+        # click sets that point (picker.tap) instead of adding a waypoint
+        self._picker = picker
         self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
                                        css_classes=["owm-map"])
         # one watcher: a new selection sets these together, and the map is updated once
         state.param.watch(self._on_selection, ["trip", "cursor_time", "failure_point"])
-        state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry"])
+        state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry",
+                                                    "depth"])
+        if picker is not None:
+            picker.param.watch(self._on_route, ["pick"])
 
     def _overlay(self):
         st = self.state
@@ -88,7 +95,8 @@ class MapView(pn.viewable.Viewer):
         self._shown = [(float(p[0]), float(p[1])) for p in route]
         # Streams hold their source weakly: keep the element and the stream on the view.
         self._points = plots.waypoints(route)
-        self._draw = hv.streams.PointDraw(source=self._points, add=True, drag=True,
+        picking = self._picker is not None and self._picker.pick != "route"
+        self._draw = hv.streams.PointDraw(source=self._points, add=not picking, drag=True,
                                           empty_value=0.0)
         self._draw.add_subscriber(self._on_draw)
         legs = hv.DynamicMap(pn.bind(self._legs, st.scenario.param.route_out,
@@ -107,18 +115,43 @@ class MapView(pn.viewable.Viewer):
         lat = np.array([p[1] for p in route] or [0.0, 1.0])
         if bathymetry is not None:
             lon, lat = bathymetry["longitude"].values, bathymetry["latitude"].values
+        else:  # a constant depth: the route and some sea around it
+            pad = 0.15 * max(np.ptp(lon), np.ptp(lat), 0.1)
+            lon, lat = np.r_[lon.min() - pad, lon.max() + pad], np.r_[lat.min() - pad,
+                                                                    lat.max() + pad]
         xlim, ylim = (float(lon.min()), float(lon.max())), (float(lat.min()), float(lat.max()))
         # Equal distances on both axes at the mean latitude, as fixed frame sizes: HoloViews'
         # data_aspect would search the figure's tools on every update.
         width = 520
         height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
                      / np.cos(np.deg2rad(np.mean(ylim))))
-        return (base * alternatives * legs * selection * places * self._points).opts(
+        layers = base * alternatives * legs * selection * places * self._points
+        if self._picker is not None:
+            layers = layers * self._picked_layers()
+        depth = st.depth_text()
+        return layers.opts(
             # the axes are the bathymetry's, fixed: no ranges from the layers on each update
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
             apply_ranges=False,
             active_tools=["point_draw"], title="Route and selected trip "
-            "(drag the white waypoints; a click adds one)", show_legend=False)
+            + (f"(click the new plan's {self._picker.pick})" if picking else
+               "(drag the white waypoints; a click adds one)")
+            + (f"; {depth}" if depth else ""), show_legend=False)
+
+    def _picked_layers(self):
+        """The new plan's port and site, and a layer whose tap stream reports clicks."""
+        picker = self._picker
+        marks = hv.DynamicMap(pn.bind(picked_markers, picker.param.port, picker.param.site))
+        # a tap stream reaches the browser only from a single-element DynamicMap
+        hit = hv.DynamicMap(lambda: hv.Points([], kdims=["lon", "lat"]))
+        tap = hv.streams.Tap(source=hit)
+        tap.add_subscriber(self._on_tap)
+        self._tap = (hit, tap)  # streams hold their source weakly
+        return marks * hit
+
+    def _on_tap(self, x=None, y=None):
+        if x is not None and y is not None and self._picker is not None:
+            self._picker.tap(x, y)
 
     @staticmethod
     def _legs(route_out, route_back):
@@ -146,7 +179,7 @@ class MapView(pn.viewable.Viewer):
 
     def _on_route(self, *events):
         now = [(float(p[0]), float(p[1])) for p in self.state.scenario.route_out]
-        if now != self._shown or any(e.name == "bathymetry" for e in events):
+        if now != self._shown or any(e.name in ("bathymetry", "depth", "pick") for e in events):
             self._pane.object = self._overlay()
 
     def __panel__(self):
@@ -431,7 +464,7 @@ class ComparisonView(pn.viewable.Viewer):
 class Controls(pn.viewable.Viewer):
     """Grouped, parameter-driven controls of the plan, with units and bounds."""
 
-    def __init__(self, state: PlanState, **params):
+    def __init__(self, state: PlanState, *, new_plan=None, **params):
         super().__init__(**params)
         self.state = state
         st, sc = state, state.scenario
@@ -447,9 +480,16 @@ class Controls(pn.viewable.Viewer):
             pn.pane.Markdown("Or open a scenario file:", margin=(0, 10)), upload,
             w.MultiSelect.from_param(st.param.metocean_files, size=3),
             w.Select.from_param(st.param.bathymetry_file),
+            # a constant depth instead of a bathymetry file (data.depth); a file replaces it
+            w.FloatInput.from_param(sc.param.depth, name="Constant depth [m] (no bathymetry "
+                                    "file)", step=1.0, css_classes=["owm-depth"]),
             w.Select.from_param(st.param.vessel_file),
             w.IntInput.from_param(sc.param.ensemble_members, name="Ensemble members "
                                   "(synthetic; 0 = deterministic)"),
+            pn.pane.Markdown(pn.bind(lambda *_: f"The last run assumed: {st.assumed()}."
+                                     if st.assumed() else "", st.param.evaluated),
+                             css_classes=["owm-assumed"], sizing_mode="stretch_width"),
+            *([] if new_plan is None else [NewPlanView(new_plan)]),
             title="Data", collapsed=False)
 
         self._table = w.Tabulator(st.route_table(), show_index=False, layout="fit_columns",

@@ -29,6 +29,10 @@ DEFAULT_SCENARIO = SAMPLE_DIR / "horns_rev3_forecast.toml"
 COASTLINE = SAMPLE_DIR / "coastline.geojson"
 #: Largest scenario upload accepted; a scenario file is a few kB. [bytes]
 MAX_UPLOAD_BYTES = 256 * 1024
+#: Largest metocean upload accepted (the new plan's card): a point series of a year or a small
+#: grid; base64 in one websocket message, it stays under the server's message limit (16 ×
+#: MAX_UPLOAD_BYTES). Larger files belong in the data folder. [bytes]
+MAX_DATA_UPLOAD_BYTES = 8 * MAX_UPLOAD_BYTES
 #: The scenario's file fields: (TOML key, parameter name).
 FILE_FIELDS = (("data.metocean", "metocean"), ("data.bathymetry", "bathymetry"),
                 ("data.vessel", "vessel"))
@@ -50,29 +54,39 @@ class DataFolder:
     root : path
         The configured data folder (``owm-panel serve --data-dir``); the shipped
         ``sample_data/`` folder when omitted.
+    uploads : path, optional
+        The session's own temporary folder of uploaded data files (readable, labelled
+        ``upload/…``; never the data folder).
     """
 
     root: Path = SAMPLE_DIR
+    uploads: Path | None = None
 
     def __post_init__(self):
         root = Path(self.root).expanduser().resolve()
         if not root.is_dir():
             raise DataFileError(f"data folder '{self.root}' does not exist; expected a folder")
         object.__setattr__(self, "root", root)
+        if self.uploads is not None:
+            object.__setattr__(self, "uploads", Path(self.uploads).resolve())
 
     @property
     def roots(self) -> tuple[Path, ...]:
-        """Readable folders, the data folder first."""
-        return (self.root,) if self.root == SAMPLE_DIR.resolve() else (
+        """Readable folders, the data folder first (then the samples and the uploads)."""
+        base = (self.root,) if self.root == SAMPLE_DIR.resolve() else (
             self.root, SAMPLE_DIR.resolve())
+        return base if self.uploads is None else (*base, self.uploads)
+
+    def _tag(self, root: Path) -> str:
+        return ("samples" if root == SAMPLE_DIR.resolve() else
+                "upload" if root == self.uploads else "data")
 
     def label(self, path) -> str:
-        """Short name of a readable file: ``samples/…`` or ``data/…``."""
+        """Short name of a readable file: ``samples/…``, ``data/…`` or ``upload/…``."""
         path = Path(path).resolve()
         for root in self.roots:
             if path.is_relative_to(root):
-                tag = "samples" if root == SAMPLE_DIR.resolve() else "data"
-                return f"{tag}/{path.relative_to(root).as_posix()}"
+                return f"{self._tag(root)}/{path.relative_to(root).as_posix()}"
         return path.name
 
     def resolve(self, name, *, what="file", base=None) -> Path:
@@ -96,7 +110,7 @@ class DataFolder:
         """``text`` with the readable folders' paths written as ``data/`` and ``samples/``
         (messages shown to a session name no server path)."""
         for root in sorted(self.roots, key=lambda r: -len(str(r))):
-            tag = "samples" if root == SAMPLE_DIR.resolve() else "data"
+            tag = self._tag(root)
             text = text.replace(f"{root}/", f"{tag}/").replace(str(root), tag)
         return text
 

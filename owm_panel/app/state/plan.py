@@ -35,10 +35,13 @@ from .data import (
     DataFolder,
     read_coastline,
 )
+from .new_plan import assumed_words
 from .shared import prefetch_work_durations, state_memo, wait_for_warm_up
 from .tables import departures_table, live_grid
 from .words import day_lines, failing_criteria, too_long_at_sea
 
+#: The constant depth taken when the bathymetry chooser is set to none (as the new plan). [m]
+DEFAULT_DEPTH_M = 20.0
 #: Scenario parameters judged from stored maxima (no physics).
 CRITERIA_PARAMETERS = ("msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing", "rungs",
                        "require_sail_in")
@@ -174,6 +177,7 @@ class PlanState(param.Parameterized):
         self.scenario.param.watch(self._on_inputs, inputs)
         self.scenario.param.watch(self._sync_files, ["metocean", "bathymetry", "vessel",
                                                      "landings"])
+        self.scenario.param.watch(self._on_depth, ["depth"])
         self.param.watch(self._on_scenario_file, ["scenario_file"])
         self.param.watch(self._on_file_choice, ["metocean_files", "bathymetry_file",
                                                 "vessel_file", "landing"])
@@ -245,6 +249,16 @@ class PlanState(param.Parameterized):
         self._install(new, label=f"upload: {name}")
         return True
 
+    def open_scenario(self, new: Scenario, *, label: str) -> bool:
+        """Open a scenario made in the session (the data card's new plan), under ``label``
+        ("new: …") in the scenario chooser. Returns whether it was opened (see ``error``)."""
+        try:
+            self.folder.check_scenario(new, source=new.title)
+        except OwmError as exc:
+            return self.fail(exc)
+        self._install(new, label=label)
+        return True
+
     def _install(self, new: Scenario, *, label: str):
         values = {k: v for k, v in new.param.values().items() if k != "name"}
         self._loading = True
@@ -253,7 +267,8 @@ class PlanState(param.Parameterized):
                 self.scenario.param.update(**values)
             objects = dict(self.param.scenario_file.objects)
             if label not in objects.values():
-                objects[label if label.startswith("upload") else self.folder.label(label)] = label
+                made = label.startswith(("upload", "new: "))  # no file: the label itself
+                objects[label if made else self.folder.label(label)] = label
                 self.param.scenario_file.objects = objects
             with param.parameterized.discard_events(self):
                 self.scenario_file = label
@@ -271,7 +286,7 @@ class PlanState(param.Parameterized):
 
     def _on_scenario_file(self, *events):
         new = events[-1].new
-        if self._loading or new is None or str(new).startswith("upload: "):
+        if self._loading or new is None or str(new).startswith(("upload: ", "new: ")):
             return
         self.load_scenario(new)
 
@@ -287,6 +302,8 @@ class PlanState(param.Parameterized):
             if p:
                 values[name] = str(self._real(p))
                 self._offer(self.param[name], values[name])
+        if not sc.bathymetry:  # a constant depth (data.depth): no bathymetry file chosen
+            values["bathymetry_file"] = None
         if sc.landings:
             values["landing"] = float(sc.landings[0]) % 360.0
         # with events, so that the choosers show the files; not taken back as a user's choice
@@ -318,13 +335,25 @@ class PlanState(param.Parameterized):
                     sc.metocean = paths
                 return
             if event.new is None:
+                if event.name == "bathymetry_file" and sc.bathymetry:  # the constant depth
+                    with param.parameterized.batch_call_watchers(sc):
+                        sc.param.update(bathymetry="", depth=sc.depth or DEFAULT_DEPTH_M)
                 return
             path = str(self.folder.resolve(event.new, what=event.name.replace("_", " ")))
             field = event.name.replace("_file", "")
             if path != str(self._real(getattr(sc, field))):
-                setattr(sc, field, path)
+                # a bathymetry file replaces a constant depth
+                extra = {"depth": None} if field == "bathymetry" else {}
+                with param.parameterized.batch_call_watchers(sc):
+                    sc.param.update(**{field: path, **extra})
         except OwmError as exc:
             self.fail(exc)
+
+    def _on_depth(self, *events):
+        """A constant depth typed in replaces the bathymetry file."""
+        sc = self.scenario
+        if sc.depth is not None and sc.bathymetry and not getattr(self, "_loading", False):
+            sc.bathymetry = ""
 
     # --- reactions to scenario changes ----------------------------------------------------
     def _on_inputs(self, *events):
@@ -785,6 +814,8 @@ class PlanState(param.Parameterized):
     # --- map layers --------------------------------------------------------------------------
     def bathymetry(self) -> xr.Dataset | None:
         """The scenario's bathymetry grid (cached per file), None if it cannot be read."""
+        if not self.scenario.bathymetry:  # a constant depth (data.depth): no grid to draw
+            return None
         try:
             p = self.folder.resolve(self.scenario.path(self.scenario.bathymetry),
                                     what="bathymetry file")
@@ -793,6 +824,18 @@ class PlanState(param.Parameterized):
                 ("bathymetry", key), lambda: metocean.open_bathymetry(key[0]).load())
         except (OwmError, OSError):
             return None
+
+    def depth_text(self) -> str:
+        """"constant depth 20 m (no bathymetry file)" for a scenario of ``data.depth``, else
+        empty (the map shows the bathymetry)."""
+        depth = self.scenario.depth
+        return "" if depth is None else f"constant depth {depth:g} m (no bathymetry file)"
+
+    def assumed(self) -> str:
+        """What the last run assumed rather than read (the results' ``filled`` attribute), in
+        words (:func:`~owm_panel.app.state.new_plan.assumed_words`); empty when nothing."""
+        filled = "" if self.evaluated is None else self.evaluated.attrs.get("filled", "")
+        return assumed_words(filled)
 
     def coastline(self):
         """Land polygons of the shipped coastline (see :func:`read_coastline`)."""
