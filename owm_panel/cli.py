@@ -137,6 +137,13 @@ def _dask_client(spec):
                        "running dask scheduler at that address") from None
 
 
+def run_units_word(sc, *, trips_only: bool) -> str:
+    """What the long run's progress bar counts: chunks of days, or, for a farm with per-step
+    results, units of a chunk of days × a group of sites (:func:`owm_panel.runs.units.
+    unit_jobs`)."""
+    return "units (days × sites)" if sc.farm_layout and not trips_only else "chunks of days"
+
+
 def _cmd_run_chunked(args, sc):
     """``run`` in chunks (``--chunk-days``, ``--resume``, ``--dask``): owm_panel.runs."""
     import numpy as np
@@ -154,7 +161,7 @@ def _cmd_run_chunked(args, sc):
     client = cluster = None
     if args.dask:
         client, cluster = _dask_client(args.dask)
-    prog = _Progress("chunks", enabled=not args.quiet)
+    prog = _Progress(run_units_word(sc, trips_only=args.trips_only), enabled=not args.quiet)
     notes = []
     t0 = time.perf_counter()
     try:

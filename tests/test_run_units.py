@@ -201,3 +201,68 @@ def test_peak_memory_flat_as_the_farm_grows(tmp_path, monkeypatch):
     # eight more sites (two thirds of ``held``, more with the copies stacking them) add
     # less than a quarter of ``held`` to the peak
     assert growth < 0.25 * held, (peaks, held)
+
+
+def test_a_trips_only_run_is_one_unit_a_chunk_with_the_same_results(farm, tmp_path,
+                                                                    monkeypatch):
+    """Without per-step results the per-step budget does not apply: a budget of one site
+    still gives one unit of all five sites a chunk (two units for two days), and the file
+    holds the reference's per-trip variables and window grid."""
+    sc, reference = farm
+    monkeypatch.setattr(sizing, "UNIT_BYTES", budget_for(sc, 1, 1))
+    assert len(units.unit_jobs(sc, 1)) == 10  # with steps: five groups a day
+    jobs = units.unit_jobs(sc, 1, keep_steps=False)
+    assert [j.sites for j in jobs] == [(0, 5), (0, 5)]
+    seen = []
+    out = runs.run_chunked(sc, out=tmp_path / "trips.nc", chunk_days=1, keep_steps=False,
+                           progress=lambda done, total: seen.append((done, total)))
+    assert seen == [(0, 2), (1, 2), (2, 2)]
+    ref_trips, ref_grid = load_results(reference)
+    got, grid = load_results(out)
+    xr.testing.assert_identical(ref_trips.drop_dims("step"), got)
+    xr.testing.assert_identical(ref_grid, grid)
+
+
+def test_the_progress_bar_names_what_it_counts(farm):
+    from owm_panel.cli import run_units_word
+
+    sc, _ = farm
+    assert run_units_word(sc, trips_only=False) == "units (days × sites)"
+    assert run_units_word(sc, trips_only=True) == "chunks of days"
+    single = Scenario.from_dict({**sc.to_dict(), "farm": {}}, base_dir=sc.base_dir)
+    assert run_units_word(single, trips_only=False) == "chunks of days"
+
+
+def test_a_long_run_warns_of_depth_limited_states_as_a_single_run_does(tmp_path):
+    """A point series over a 1 m constant depth: Hs is held to 0.78 × 1 m on most states. The
+    chunked run (two chunks) gives the single run's warnings word for word, the
+    depth-limited one with the same counts per phase and the same first state; the count is
+    that of the states at sea whose total Hs is exactly 0.78·h."""
+    from owm_panel import vessel, windows
+    from owm_panel.scenario import run
+
+    sc = Scenario.from_dict({
+        "name": "NORA3 over 1 m",
+        "data": {"metocean": [METOCEAN.as_posix()], "depth": 1.0, "vessel": VESSEL.as_posix(),
+                 "fill": {"water_level": 0.0, "current_speed": 0.0}},
+        "route": {"out": [[1.20, 53.20, 21.0], [1.37877, 53.2648, 0.0]], "back_speed_kn": 21.0},
+        "schedule": {"start": "2022-10-01", "end": "2022-10-04", "departure_hours": [7, 10],
+                     "operation_hours": 3.0, "max_time_at_sea_hours": 6.0},
+        "engine": {"name": "cached"}}, base_dir=tmp_path)
+    single = run(sc)
+    trips = single.trips
+    expected = windows.data_notes(trips, rao=vessel.read_rao(VESSEL))
+    line = next(n for n in expected if "limited by the depth" in n)
+    at_sea = (trips["phase"] >= 0).values
+    hs = np.hypot(trips["hs_sea"].values, trips["hs_swell"].values)
+    capped = at_sea & np.isclose(hs, 0.78 * 1.0, rtol=0, atol=1e-9)
+    assert 0 < capped.sum() < at_sea.sum()
+    assert line.startswith(f"{int(capped.sum())} of {int(at_sea.sum())} states at sea had Hs "
+                           "limited by the depth")
+    notes = []
+    runs.run_chunked(sc, out=tmp_path / "chunked.nc", chunk_days=2, notes=notes.append)
+    assert notes == expected
+    notes = []
+    runs.run_chunked(sc, out=tmp_path / "trips.nc", chunk_days=2, keep_steps=False,
+                     notes=notes.append)
+    assert notes == expected

@@ -239,6 +239,8 @@ def note_stats(trips: xr.Dataset, ranges, *, site: str, vessel: str) -> dict:
         departure = np.datetime64(trips["departure"].values[k], "ns").astype(np.int64)
         why = f": {windows.unknown_words(trips, k)}" if "unknown_phase" in trips else ""
         out["first"] = [int(departure), why, site, vessel]
+    if "depth_limited" in trips and "phase" in trips:
+        out["depth_limited"] = _depth_limited_stats(trips)
     if "rao_clamped" in trips and "phase" in trips:
         clamped = np.asarray(trips["rao_clamped"].values, dtype=bool)
         at_sea = np.broadcast_to((trips["phase"] >= 0).values, clamped.shape)
@@ -258,6 +260,38 @@ def note_stats(trips: xr.Dataset, ranges, *, site: str, vessel: str) -> dict:
     return out
 
 
+def _depth_limited_stats(trips: xr.Dataset) -> dict:
+    """States at sea and states whose Hs was limited by the depth, per phase, and the first
+    of them as [departure (ns since 1970), step, lat, lon, depth] (None if none): what
+    :func:`owm_panel.windows.explain.depth_limited_notes` counts, for one unit."""
+    limited = np.asarray(trips["depth_limited"].values, dtype=bool)
+    phase = np.broadcast_to(trips["phase"].values, limited.shape)
+    hit = limited & (phase >= 0)
+    out = {"at_sea": int(np.count_nonzero(phase >= 0)), "first": None,
+           "phases": {str(p): int(np.count_nonzero(hit & (phase == p))) for p in (0, 1, 2)}}
+    if hit.any():
+        k = np.unravel_index(int(np.argmax(hit)), hit.shape)  # (trip, step): the earliest
+        departure = np.datetime64(trips["departure"].values[k[0]], "ns").astype(np.int64)
+        out["first"] = [int(departure), int(k[1]), *(
+            float(np.broadcast_to(trips[v].values, hit.shape)[k]) if v in trips.variables
+            else float("nan") for v in ("lat", "lon", "depth"))]
+    return out
+
+
+def _depth_limited_line(stats: list[dict]) -> list[str]:
+    """The single run's depth-limited warning from the stats of every unit (the first
+    limited state: the earliest in time; for a farm, of any site)."""
+    limited = [s["depth_limited"] for s in stats if "depth_limited" in s]
+    by_phase = {p: sum(d["phases"][str(p)] for d in limited) for p in (0, 1, 2)}
+    if not sum(by_phase.values()):
+        return []
+    first = min((d["first"] for d in limited if d["first"] is not None),
+                key=lambda f: (f[0], f[1]))
+    where = None if any(np.isnan(first[2:])) else tuple(first[2:])
+    return [windows.depth_limited_line(sum(by_phase.values()),
+                                       sum(d["at_sea"] for d in limited), by_phase, where)]
+
+
 def warning_lines(stats: list[dict], rao_ranges: dict, *, farm: bool, fleet: bool) -> list[str]:
     """The warnings of :func:`owm_panel.windows.data_notes` from the stats of every chunk,
     vessel and site (the same lines for a single site and vessel; for farms and fleets the
@@ -275,6 +309,7 @@ def warning_lines(stats: list[dict], rao_ranges: dict, *, farm: bool, fleet: boo
         where = f" ({where})" if where else ""
         notes.append(f"{unknown} of {total} trips unknown (no data; never counted feasible), "
                      f"first {stamp}{where}{why}")
+    notes += _depth_limited_line(stats)  # where the single run's data_notes puts it
     hit = sum(s["clamped"] for s in stats)
     at_sea = sum(s["at_sea"] for s in stats)
     if hit:

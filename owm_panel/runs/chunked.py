@@ -109,11 +109,10 @@ def part_problem(path: Path) -> str | None:
     return None
 
 
-def _chunks(scenario: Scenario, chunk_days: int) -> list[Job]:
+def _chunks(scenario: Scenario, chunk_days: int, *, keep_steps: bool) -> list[Job]:
     from .units import unit_jobs  # chunks of days × groups of a farm's sites
 
-    jobs = unit_jobs(scenario, chunk_days)
-    return jobs
+    return unit_jobs(scenario, chunk_days, keep_steps=keep_steps)
 
 
 def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=None,
@@ -139,7 +138,8 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
         the client (a cluster starting in a thread, :func:`start_local_cluster`) is waited for
         only once the engines are built, while the metocean files open.
     progress : callable, optional
-        ``progress(done, total)`` in chunks.
+        ``progress(done, total)`` in units (chunks of days, each split into groups of a
+        farm's sites with per-step results).
     window_grid : bool
         Also compute the Figure-10 grid (group ``windows``).
     keep_steps : bool
@@ -207,7 +207,8 @@ def run_chunked(scenario: Scenario, *, out, chunk_days=30, resume=False, client=
         if client is not None and (not isinstance(client, Future) or client.done()):
             ready = resolve(client)
             if workers_open_files(ready, shared_files):
-                placement = Placement(ready, len(_chunks(scenario, int(chunk_days))))
+                placement = Placement(ready, len(_chunks(scenario, int(chunk_days),
+                                                         keep_steps=bool(keep_steps))))
         with output_lock(out):  # a second run on the same output is told so
             return _run_checked(scenario, units, raos, engines, out=out,
                                 chunk_days=int(chunk_days), resume=resume, client=client,
@@ -258,7 +259,7 @@ def _run_checked(scenario: Scenario, units, raos, engines, *, out, chunk_days, r
     clean_temporaries(out, parts)  # an interrupted run's: the lock is ours
     notices: list[str] = []
     done = _prepare_parts(parts, fingerprint, resume=resume, out=out, notices=notices)
-    jobs = _chunks(scenario, chunk_days)
+    jobs = _chunks(scenario, chunk_days, keep_steps=bool(keep_steps))
     todo = [j for j in jobs if j.index not in done]
     options = {"scenario_text": scenario.to_toml(), "window_grid": bool(window_grid),
                "keep_steps": bool(keep_steps), "rao_ranges": rao_ranges,

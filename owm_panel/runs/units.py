@@ -23,15 +23,18 @@ from .layout import farm_sites
 __all__ = ["unit_jobs"]
 
 
-def unit_jobs(scenario: Scenario, chunk_days: int) -> list[Job]:
+def unit_jobs(scenario: Scenario, chunk_days: int, *, keep_steps: bool = True) -> list[Job]:
     """The units of a run, in order: every chunk of ``chunk_days`` days, each split into
     groups of :func:`owm_panel.sizing.unit_sites` sites (``Job.sites``; ``None`` without a
-    farm)."""
+    farm). Without the per-step results (``keep_steps=False``, ``--trips-only``) a chunk is
+    one unit of every site: each site's steps are dropped as soon as it is simulated, so the
+    per-step budget does not apply."""
     days = pd.date_range(scenario.start, scenario.end, freq="1D").values
     per_day = len(scenario.departure_hours)
     n_sites = len(farm_sites(scenario) or [])
     n_vessels = len(getattr(scenario, "vessels", None) or [None])
-    size = unit_sites(scenario, chunk_days, n_sites=n_sites, n_vessels=n_vessels) if n_sites else 0
+    size = (0 if not n_sites else n_sites if not keep_steps else
+            unit_sites(scenario, chunk_days, n_sites=n_sites, n_vessels=n_vessels))
     groups = [(lo, min(lo + size, n_sites)) for lo in range(0, n_sites, size)] if size else [None]
     jobs = []
     for k in range(0, days.size, chunk_days):

@@ -48,7 +48,14 @@ from .criteria import (
     evaluate_trips,
     phase_maxima,
 )
-from .explain import daily_table, data_notes, explain, phase_words, unknown_words
+from .explain import (
+    daily_table,
+    data_notes,
+    depth_limited_line,
+    explain,
+    phase_words,
+    unknown_words,
+)
 from .grid import GRID_SYMBOLS, farm_grid, format_farm_grid, format_grid, window_grid
 
 __all__ = [
@@ -59,6 +66,7 @@ __all__ = [
     "apply_criteria",
     "daily_table",
     "data_notes",
+    "depth_limited_line",
     "evaluate_trips",
     "explain",
     "farm_grid",

@@ -319,15 +319,22 @@ def depth_limited_notes(evaluated: xr.Dataset) -> list[str]:
     hit = hit & (phase >= 0)
     if not hit.any():
         return []
-    counts = ", ".join(f"{name} {int((hit & (phase == code)).sum())}"
-                       for code, name in ((0, "sail-out"), (1, "operation"), (2, "sail-in")))
     k = np.unravel_index(int(np.argmax(hit)), hit.shape)
-    where = ""
+    first = None
     if {"lon", "lat", "depth"} <= set(evaluated.variables):
-        lon = np.broadcast_to(evaluated["lon"].values, hit.shape)[k]
-        lat = np.broadcast_to(evaluated["lat"].values, hit.shape)[k]
-        depth = np.broadcast_to(evaluated["depth"].values, hit.shape)[k]
-        where = f"; first at {lat:.4f}° N, {lon:.4f}° E, depth {depth:.1f} m"
-    return [f"{int(hit.sum())} of {int((phase >= 0).sum())} states at sea had Hs limited by the "
-            "depth, Hs ≤ 0.78·h (waves of the data in shallower water; depth_limited): "
-            f"{counts}{where}"]
+        first = tuple(float(np.broadcast_to(evaluated[v].values, hit.shape)[k])
+                      for v in ("lat", "lon", "depth"))
+    return [depth_limited_line(int(hit.sum()), int((phase >= 0).sum()),
+                               {code: int((hit & (phase == code)).sum()) for code in (0, 1, 2)},
+                               first)]
+
+
+def depth_limited_line(limited: int, at_sea: int, by_phase: dict, first=None) -> str:
+    """The words of :func:`depth_limited_notes` from its counts: states limited, states at
+    sea, limited states per phase code (0, 1, 2) and the first one's (lat, lon, depth)."""
+    counts = ", ".join(f"{name} {int(by_phase.get(code, 0))}"
+                       for code, name in ((0, "sail-out"), (1, "operation"), (2, "sail-in")))
+    where = ("" if first is None else
+             f"; first at {first[0]:.4f}° N, {first[1]:.4f}° E, depth {first[2]:.1f} m")
+    return (f"{limited} of {at_sea} states at sea had Hs limited by the depth, Hs ≤ 0.78·h "
+            f"(waves of the data in shallower water; depth_limited): {counts}{where}")
