@@ -128,11 +128,16 @@ class NewPlanState(param.Parameterized):
             self.site = f"{route[-1][0]:.5f},{route[-1][1]:.5f}"
 
     def _catalogue(self):
-        cat = self.plan.folder.catalogue()
-        self.param.metocean_files.objects = dict(cat["metocean"])
+        # the session's own choosers' files (the folder is listed once a session)
+        def files(name):
+            objects = self.plan.param[name].objects
+            return {k: v for k, v in (objects.items() if isinstance(objects, dict) else
+                                      ((str(o), o) for o in objects)) if v is not None}
+
+        self.param.metocean_files.objects = files("metocean_files")
         self.param.bathymetry_file.objects = {"none (constant depth)": None,
-                                              **cat["bathymetry"]}
-        vessels = dict(cat["vessel"])
+                                              **files("bathymetry_file")}
+        vessels = files("vessel_file")
         if str(DEMO_VESSEL.resolve()) not in vessels.values():
             vessels[self.plan.folder.label(DEMO_VESSEL)] = str(DEMO_VESSEL.resolve())
         self.param.vessel_file.objects = vessels
@@ -194,7 +199,9 @@ class NewPlanState(param.Parameterized):
         except OwmError as exc:
             self.error = str(exc)
             return False
-        self._catalogue()
+        objects = dict(self.param.metocean_files.objects)
+        objects[self.plan.folder.label(target)] = str(target)
+        self.param.metocean_files.objects = objects
         self.param.update(metocean_files=[*self.metocean_files, str(target)], error="")
         return True
 
