@@ -124,7 +124,7 @@ def test_what_the_run_assumed_is_said_in_words(made):
     for part in ("water level 0 m", "current 0 m/s", "a constant depth of 20 m"):
         assert part in words
     # the map says it too, and draws no bathymetry
-    assert plan.depth_text() == "constant depth 20 m (no bathymetry file)"
+    assert plan.depth_text() == "constant depth 20 m"
     assert plan.bathymetry() is None
 
 
@@ -165,6 +165,11 @@ def test_an_upload_is_kept_in_the_session_folder_never_over_a_file(data_dir, nor
     assert _sync(new.make_and_run()), new.error
     raw = tomllib.loads(new.text)
     assert raw["data"]["metocean"] == [first.name]
+    # every chooser names its files by label, never by a server folder
+    for chooser in (new.param.metocean_files, new.param.vessel_file, plan.param.metocean_files,
+                    plan.param.vessel_file):
+        labels = [k for k, v in chooser.names.items() if v is not None]
+        assert labels and all(k.startswith(("data/", "samples/", "upload/")) for k in labels)
     assert "keep the file beside" in new.findings[-1]
 
 

@@ -133,10 +133,11 @@ class MapView(pn.viewable.Viewer):
             # the axes are the bathymetry's, fixed: no ranges from the layers on each update
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
             apply_ranges=False,
-            active_tools=["point_draw"], title="Route and selected trip "
-            + (f"(click the new plan's {self._picker.pick})" if picking else
-               "(drag the white waypoints; a click adds one)")
-            + (f"; {depth}" if depth else ""), show_legend=False)
+            active_tools=["point_draw"],
+            title=(f"Route and trip, {depth}" if depth else "Route and selected trip")
+            + (f" (click the new plan's {self._picker.pick})" if picking else
+               " (drag the white waypoints; a click adds one)" if not depth else
+               " (drag the waypoints; a click adds one)"), show_legend=False)
 
     def _picked_layers(self):
         """The new plan's port and site, and a layer whose tap stream reports clicks."""

@@ -129,10 +129,10 @@ class NewPlanState(param.Parameterized):
 
     def _catalogue(self):
         # the session's own choosers' files (the folder is listed once a session)
-        def files(name):
-            objects = self.plan.param[name].objects
-            return {k: v for k, v in (objects.items() if isinstance(objects, dict) else
-                                      ((str(o), o) for o in objects)) if v is not None}
+        def files(name):  # {label: path}: the labels name no server folder
+            parameter = self.plan.param[name]
+            names = parameter.names or {self.plan.folder.label(o): o for o in parameter.objects}
+            return {k: v for k, v in names.items() if v is not None}
 
         self.param.metocean_files.objects = files("metocean_files")
         self.param.bathymetry_file.objects = {"none (constant depth)": None,
@@ -199,7 +199,7 @@ class NewPlanState(param.Parameterized):
         except OwmError as exc:
             self.error = str(exc)
             return False
-        objects = dict(self.param.metocean_files.objects)
+        objects = dict(self.param.metocean_files.names)
         objects[self.plan.folder.label(target)] = str(target)
         self.param.metocean_files.objects = objects
         self.param.update(metocean_files=[*self.metocean_files, str(target)], error="")

@@ -195,8 +195,9 @@ class PlanState(param.Parameterized):
 
     def _offer(self, parameter, path: str):
         """Make ``path`` a choice of ``parameter`` (a missing file is offered, marked)."""
-        objects = dict(parameter.objects) if isinstance(parameter.objects, dict) else {
-            str(o): o for o in parameter.objects}
+        # by label (param keeps a dict's labels in ``names``): no server path shown
+        objects = dict(parameter.names) if parameter.names else {
+            self.folder.label(o): o for o in parameter.objects}
         if path not in objects.values():
             tag = "" if Path(path).exists() else " (not found)"
             objects[self.folder.label(path) + tag] = path
@@ -826,10 +827,10 @@ class PlanState(param.Parameterized):
             return None
 
     def depth_text(self) -> str:
-        """"constant depth 20 m (no bathymetry file)" for a scenario of ``data.depth``, else
+        """"constant depth 20 m" for a scenario of ``data.depth`` (no bathymetry file), else
         empty (the map shows the bathymetry)."""
         depth = self.scenario.depth
-        return "" if depth is None else f"constant depth {depth:g} m (no bathymetry file)"
+        return "" if depth is None else f"constant depth {depth:g} m"
 
     def assumed(self) -> str:
         """What the last run assumed rather than read (the results' ``filled`` attribute), in
