@@ -144,6 +144,9 @@ def test_map_clicks_set_the_port_then_the_site(data_dir):
     assert new.tap(1.38, 53.27) and new.site == "1.38000,53.27000"
     assert new.pick == "route"
     assert new.points() == {"port": (0.85, 52.973), "site": (1.38, 53.27)}
+    new.plan.running = True  # a run of the session is going on: said, nothing made
+    assert not _sync(new.make_and_run())
+    assert "a run is going on" in new.error and new.text == ""
 
 
 def test_an_upload_is_kept_in_the_session_folder_never_over_a_file(data_dir, nora3):

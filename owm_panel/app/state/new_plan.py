@@ -253,6 +253,7 @@ class NewPlanState(param.Parameterized):
         """Make the plan (reading the files in a worker thread), open it in the session and
         run it; returns whether it ran."""
         if self.making or self.plan.running:
+            self.error = "new plan: a run is going on; press New plan once it has ended"
             return False
         self.making = True
         try:
