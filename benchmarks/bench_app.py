@@ -26,6 +26,7 @@ import asyncio
 import statistics
 import time
 
+import panel as pn
 from bokeh.document import Document
 
 from owm_panel.app import main, state
@@ -73,16 +74,24 @@ def reruns(*, repeat=3):
     return rows
 
 
+def drawn_page():
+    """A page drawn into a document that is Panel's current one, as in a served session (so
+    that the app's ``pn.io.hold(freeze=True)`` batches each change as it does there), with
+    the default plan's results."""
+    doc = Document()
+    pn.state.curdoc = doc
+    page = main.create_app()
+    page.server_doc(doc)
+    asyncio.run(page.app_state.run())
+    return page.app_state
+
+
 def plot_updates():
     """CPU of the server's part of two updates of a drawn page, through the app's one way of
     updating plots (HoloViews Pipe streams on DynamicMaps): a new selected trip (the trip
     plot's five panels and the map's track), and a new MSI sail-out limit (the trips
     re-judged, the window grid and the trip's marks redrawn)."""
-    doc = Document()
-    page = main.create_app()
-    page.server_doc(doc)
-    plan = page.app_state
-    asyncio.run(plan.run())
+    plan = drawn_page()
     trips = [plan.last_run.trips.isel(trip=i) for i in range(plan.last_run.trips.sizes["trip"])]
     k = {"i": 0, "limit": 0}
 
@@ -102,12 +111,8 @@ def plot_updates():
 def latency_table(*, repeat=5):
     """CPU time of each change of the app's latency table in a drawn page (server side:
     the state change, the run when it needs one, and the plots' updates) [s]."""
-    doc = Document()
-    page = main.create_app()
-    page.server_doc(doc)
-    plan = page.app_state
+    plan = drawn_page()
     sc = plan.scenario
-    asyncio.run(plan.run())
     k = {"n": 0}
 
     def flip():

@@ -16,17 +16,21 @@ References
 
 from __future__ import annotations
 
+import functools
+
 import holoviews as hv
 import holoviews.plotting.bokeh  # registers the backend that .opts() needs
 import numpy as np
 import pandas as pd
 
+from ..constants import KNOT
 from ..nomenclature import label
 
 __all__ = [
     "GRID_COLOURS",
     "MARKER_COLOURS",
     "PHASE_COLOURS",
+    "TRIP_PANEL_HEIGHT",
     "alternative_routes",
     "bathymetry_mesh",
     "comparison_bars",
@@ -39,7 +43,11 @@ __all__ = [
     "probability_plot",
     "route_legs",
     "trip_bodies",
+    "trip_is_adapted",
+    "trip_layers",
+    "trip_mark_values",
     "trip_marks",
+    "trip_panel_count",
     "trip_panel_options",
     "trip_panels",
     "trip_track",
@@ -63,12 +71,6 @@ _LON, _LAT = hv.Dimension("lon", label="Longitude [°E]"), hv.Dimension("lat",
 _TIME = hv.Dimension("time", label="Time [UTC]")
 
 
-def _panel_time(i: int) -> hv.Dimension:
-    """The time axis of trip panel ``i``: one per panel, because HoloViews shares an axis
-    between the plots of a layout whose dimensions have the same name and label, and a shared
-    axis only ever widens (to the union of every trip shown). The axis title is the panel's
-    ``xlabel`` (:func:`trip_panel_options`)."""
-    return _TIME if i == 0 else hv.Dimension(f"time_{i}", label=f"Time of panel {i}")
 _MAP_OPTS = {"tools": ["hover"], "show_legend": False}
 _GRID_BLOCKS = {
     "bow_heave_site": ("Bow heave at the site", "bow_heave_limit", "m", 2),
@@ -337,47 +339,83 @@ def grid_cell(grid, x: float, y: float) -> tuple[int, int] | None:
 # --------------------------------------------------------------------------------------------
 # Trip (Figures 8–9)
 # --------------------------------------------------------------------------------------------
+#: What a trip panel shows of a trip: these always, the speeds [kn] only for a trip sailed
+#: with speed adaptation (:func:`trip_is_adapted`).
+_TRIP_VALUES = ("bow_heave", "msi", "hs", "hs_sea", "hs_swell", "tp_swell", "dir_swell",
+                "course")
+_TRIP_SPEEDS = ("speed_through_water", "speed_over_ground", "planned_speed")
+
+
+def trip_is_adapted(trip) -> bool:
+    """Whether the trip was sailed with speed adaptation: only then do its results hold the
+    legs' ``planned_speed`` beside the speed the skipper chose (:mod:`owm_panel.trips.adaptive`).
+    """
+    return trip is not None and "planned_speed" in trip.variables
+
+
 def _trip_steps(trip):
-    """Times, phases and values of the steps at sea (padding dropped)."""
-    names = ("bow_heave", "msi", "hs", "hs_sea", "hs_swell", "tp_swell", "dir_swell", "course")
+    """Times, phases and values of the steps at sea (padding dropped); speeds in kn."""
     if trip is None:  # no steps: an empty trip sets no axis range
         return (np.array([], "datetime64[ns]"), np.array([], np.int8),
-                {k: np.array([]) for k in names})
+                {k: np.array([]) for k in _TRIP_VALUES})
     # Through ``variables``: ``trip[k]`` would build a DataArray with its coordinates for
     # each column, and the trip view takes these columns for every layer of a new trip.
     var = trip.variables
     keep = var["phase"].values >= 0
-    return (var["time"].values[keep], var["phase"].values[keep],
-            {k: var[k].values[keep].astype(float) for k in names})
+    values = {k: var[k].values[keep].astype(float) for k in _TRIP_VALUES}
+    if trip_is_adapted(trip):
+        values.update({k: var[k].values[keep].astype(float) / KNOT for k in _TRIP_SPEEDS})
+    return var["time"].values[keep], var["phase"].values[keep], values
 
 
-def phase_spans(trip, *, panel: int = 0) -> hv.VSpans:
+def phase_spans(trip) -> hv.VSpans:
     """The sail-out, operation and sail-in of a trip as shaded time spans: per phase present,
-    its first and last step (``time``, ``time_end``), its name and its ``colour``; on the time
-    axis of trip panel ``panel``, which spans the trip."""
+    its first and last step (``time``, ``time_end``), its name and its ``colour``."""
     t, phase, _ = _trip_steps(trip)
     codes = [c for c in PHASE_COLOURS if (phase == c).any()]
+    first = [t[np.argmax(phase == c)] for c in codes]
+    last = [t[phase.size - 1 - np.argmax(phase[::-1] == c)] for c in codes]
     # Typed columns even when empty: the first layer decides that the axis shows datetimes.
-    spans = {
-        "time": np.array([t[np.nonzero(phase == c)[0][0]] for c in codes], "datetime64[ns]"),
-        "time_end": np.array([t[np.nonzero(phase == c)[0][-1]] for c in codes],
-                             "datetime64[ns]"),
+    return _trip_template("spans").clone({
+        "time": np.array(first, "datetime64[ns]"), "time_end": np.array(last, "datetime64[ns]"),
         "phase": np.array([_PHASE_NAMES[c] for c in codes], object),
-        "colour": np.array([PHASE_COLOURS[c] for c in codes], object)}
-    # The span's start is the panels' "time" axis, so that every layer shares one range.
-    frame = pd.DataFrame(spans).rename(columns={"time": _panel_time(panel).name})
-    return hv.VSpans(frame, kdims=[_panel_time(panel), "time_end"],
-                     vdims=["phase", "colour"]).opts(color="colour", alpha=0.35, line_alpha=0,
-                                                     framewise=True, **_trip_xlim(t))
+        "colour": np.array([PHASE_COLOURS[c] for c in codes], object)}).opts(
+            # the trip's times: a shared time axis would otherwise keep the earliest start
+            # of every trip shown
+            **({"xlim": (t[0], t[-1])} if t.size else {}))
 
 
-def _trip_xlim(t) -> dict:
-    """The ``xlim`` option spanning the times ``t`` (none for no times)."""
-    return {"xlim": (t[0], t[-1])} if t.size else {}
+@functools.cache
+def _trip_template(kind: str, dim: str = "", colour: str = "", what: str = ""):
+    """An empty trip layer with its options: a trip's layers are its clones with the trip's
+    columns (a clone keeps the options; ``.opts`` on each layer would resolve them anew for
+    every trip shown). The time axis spans the data: every layer lies within the trip."""
+    columns = {"time": np.array([], "datetime64[ns]")}
+    if kind == "spans":
+        columns.update(time_end=columns["time"], phase=np.array([], object),
+                       colour=np.array([], object))
+        return hv.VSpans(columns, kdims=[_TIME, "time_end"], vdims=["phase", "colour"],
+                         datatype=["dictionary"]).opts(color="colour", alpha=0.35,
+                                                       line_alpha=0, framewise=True)
+    if kind == "failure":
+        return hv.VLines(columns, kdims=[_TIME], datatype=["dictionary"]).opts(
+            color="#d50000", line_width=2, line_dash="dotted")
+    ydim = hv.Dimension(dim, label=_Y_LABELS.get(dim) or label(dim))
+    columns[dim] = np.array([])
+    if kind == "scatter":
+        layer = hv.Scatter(columns, _TIME, ydim.clone(range=(0, 360)),
+                           datatype=["dictionary"]).opts(size=3, color=colour, framewise=True)
+    else:  # round joins: a miter join draws a spike where the line turns back
+        layer = hv.Curve(columns, _TIME, ydim, datatype=["dictionary"]).opts(
+            line_width=2, line_join="round", color=colour, framewise=True,
+            line_dash="dashed" if kind in ("limit", "planned") else "solid",
+            tools=[] if kind == "limit" else ["hover"])
+    return layer.relabel(what) if what else layer
 
 
 #: Per panel of :func:`trip_bodies`: per layer, its value dimension, the trip variable it
-#: shows, its colour and label (the legend of the panels with several layers).
+#: shows, its colour and label (the legend of the panels with several layers). The last
+#: panel (speeds) only for an adapted trip.
 _TRIP_LAYERS = (
     (("bow_heave", "bow_heave", "#1f77b4", None),),
     (("msi", "msi", "#6a3d9a", None),),
@@ -386,49 +424,62 @@ _TRIP_LAYERS = (
     (("tp_swell", "tp_swell", "#ff7f0e", None),),
     (("direction", "dir_swell", "#ff7f0e", "swell from"),
      ("direction", "course", "#1f77b4", "vessel course")),
+    (("speed", "speed_through_water", "#1f77b4", "through the water"),
+     ("speed", "speed_over_ground", "#ff7f0e", "over ground"),
+     ("speed", "planned_speed", "#7f7f7f", "planned (leg)")),
 )
+_Y_LABELS = {"hs": "Hs [m]", "direction": "Direction [°]", "speed": "Speed [kn]"}
 
 
 def trip_bodies(trip) -> list:
-    """The data of the five panels of :func:`trip_panels` (curves, no shading or limits)."""
+    """The data of the panels of :func:`trip_panels` (curves, no shading or limits)."""
     t, _, values = _trip_steps(trip)
     out = []
-    for i, layers in enumerate(_TRIP_LAYERS):
+    for layers in _TRIP_LAYERS[:trip_panel_count(trip)]:
         body = None
         for dim, key, colour, what in layers:
-            opts = {"color": colour, "framewise": True, **_trip_xlim(t)}
-            if dim == "direction":
-                layer = hv.Scatter((t, values[key]), _panel_time(i), hv.Dimension(
-                    "direction", label="Direction [°]", range=(0, 360))).opts(size=3, **opts)
-            else:
-                ylabel = "Hs [m]" if dim == "hs" else label(dim)
-                layer = hv.Curve((t, values[key]), _panel_time(i), hv.Dimension(
-                    dim, label=ylabel)).opts(line_width=2, tools=["hover"], **opts)
-            layer = layer.relabel(what) if what else layer
+            kind = ("scatter" if dim == "direction" else "planned" if key == "planned_speed"
+                    else "curve")
+            layer = _trip_template(kind, dim, colour, what or "").clone(
+                {"time": t, dim: values[key]})
             body = layer if body is None else body * layer
         out.append(body)
     return out
 
 
+def trip_panel_count(trip) -> int:
+    """Panels of :func:`trip_panels` for ``trip``: five, six with speed adaptation."""
+    return len(_TRIP_LAYERS) if trip_is_adapted(trip) else len(_TRIP_LAYERS) - 1
+
+
 def trip_panels(trip) -> list[hv.Overlay]:
     """The seed's Figures 8–9 for one trip: bow heave, MSI, Hs (sea, swell, total), swell Tp,
-    directions (swell coming-from and vessel course), with the phases shaded.
+    directions (swell coming-from and vessel course), with the phases shaded; for a trip sailed
+    with speed adaptation also its speeds through the water and over ground against the legs'
+    planned speed.
 
     Parameters
     ----------
     trip : xarray.Dataset or None
         One trip of a trips dataset (dims ``step``; ``time, phase, bow_heave, msi, hs,
-        hs_sea, hs_swell, tp_swell, dir_swell, course``).
+        hs_sea, hs_swell, tp_swell, dir_swell, course``; adapted: also
+        ``speed_through_water, speed_over_ground, planned_speed`` [m/s]).
 
     Returns
     -------
     list of hv.Overlay
-        Five panels sharing the time axis (:func:`phase_spans` under :func:`trip_bodies`).
+        Five or six panels on one time axis (:func:`phase_spans` under :func:`trip_bodies`).
         Limits and the first failure are drawn by :func:`trip_marks` (they change with the
         criteria, the data do not).
     """
-    return [(phase_spans(trip, panel=i) * body).opts(**trip_panel_options(i))
-            for i, body in enumerate(trip_bodies(trip))]
+    return [panel.opts(**trip_panel_options(i)) for i, panel in enumerate(trip_layers(trip))]
+
+
+def trip_layers(trip) -> list[hv.Overlay]:
+    """The panels of :func:`trip_panels` without their plot options (for maps that carry
+    them, set once)."""
+    spans = phase_spans(trip)
+    return [spans * body for body in trip_bodies(trip)]
 
 
 #: Title and y label of each panel of :func:`trip_panels`.
@@ -436,15 +487,33 @@ _TRIP_PANELS = (("Bow heave at the transfer point", label("bow_heave")),
                 ("Motion sickness incidence (2 h)", label("msi")),
                 ("Significant wave height (sea and swell)", "Hs [m]"),
                 ("Swell peak period", label("tp_swell")),
-                ("Swell direction and vessel course", "Direction [°]"))
+                ("Swell direction and vessel course", "Direction [°]"),
+                ("Speed through the water (speed adaptation)", "Speed [kn]"))
+#: Height of a trip panel [px], and what the bottom panel adds for the time axis.
+TRIP_PANEL_HEIGHT, _TIME_AXIS_HEIGHT = 160, 50
 
 
-def trip_panel_options(i: int) -> dict:
-    """Plot options of panel ``i`` of :func:`trip_panels` (also for overlays built on it)."""
+def _align_frames(plot, element):
+    """The same room left of every trip panel's frame, whatever its tick labels' widths: the
+    stacked panels' time axes line up."""
+    plot.state.min_border_left = 75
+
+
+def trip_panel_options(i: int, *, time_axis: bool = True) -> dict:
+    """Plot options of panel ``i`` of :func:`trip_panels` (also for overlays built on it).
+
+    ``time_axis=False`` leaves out the time axis: the panels of one trip stacked on a shared
+    time axis show its ticks and labels once, under the last panel.
+    """
     title, ylabel = _TRIP_PANELS[i]
-    return {"title": title, "ylabel": ylabel, "xlabel": "Time [UTC]", "height": 170,
+    opts = {"title": title, "ylabel": ylabel, "xlabel": "Time [UTC]",
+            "height": TRIP_PANEL_HEIGHT + (_TIME_AXIS_HEIGHT if time_axis else 0),
             "responsive": True, "framewise": True, "legend_position": "right",
-            "show_legend": i >= 2, "active_tools": ["pan"]}  # the wheel scrolls the page
+            "show_legend": i >= 2, "hooks": [_align_frames],
+            "active_tools": ["pan"]}  # the wheel scrolls the page
+    if not time_axis:
+        opts["xaxis"] = None
+    return opts
 
 
 def trip_marks(trip, verdict) -> list[hv.Overlay]:
@@ -460,10 +529,10 @@ def trip_marks(trip, verdict) -> list[hv.Overlay]:
         (see :class:`owm_panel.app.state.PlanState`).
     """
     t, phase, _ = _trip_steps(trip)
-    limits = verdict.get("limits", (np.nan,) * 3) if trip is not None else (np.nan,) * 3
-    failure = verdict.get("failure", "") if trip is not None else ""
+    ((bow,), bow_failure), ((out, back), msi_failure) = trip_mark_values(
+        verdict if trip is not None else {})
 
-    def limit_line(codes_limits, name, panel):
+    def limit_line(codes_limits, name):
         # the panel's own quantity: a limit never widens another panel's axis
         xs, ys = [], []
         for code, value in codes_limits:
@@ -471,19 +540,25 @@ def trip_marks(trip, verdict) -> list[hv.Overlay]:
             if inside.size and np.isfinite(value):
                 xs += [t[inside[0]], t[inside[-1]], np.datetime64("NaT")]
                 ys += [value, value, np.nan]
-        return hv.Curve((np.array(xs, dtype="datetime64[ns]"), np.array(ys, dtype=float)),
-                        _panel_time(panel), name).opts(color="#d50000", line_dash="dashed",
-                                                       line_width=2, framewise=True,
-                                                       **_trip_xlim(t))
+        return _trip_template("limit", name, "#d50000").clone(
+            {"time": np.array(xs, dtype="datetime64[ns]"), name: np.array(ys, dtype=float)})
 
-    def failure_line(prefix):
-        hit = bool(failure) and failure.startswith(prefix)
-        return hv.VLines(list(np.array([verdict["failure_time"]] if hit else [],
-                                       "datetime64[ns]"))).opts(
-            color="#d50000", line_width=2, line_dash="dotted")
+    def failure_line(when):
+        return _trip_template("failure").clone(
+            {"time": np.array([] if when is None else [when], "datetime64[ns]")})
 
-    return [limit_line([(1, limits[1])], "bow_heave", 0) * failure_line("operation"),
-            limit_line([(0, limits[0]), (2, limits[2])], "msi", 1) * failure_line("sail-")]
+    return [limit_line([(1, bow)], "bow_heave") * failure_line(bow_failure),
+            limit_line([(0, out), (2, back)], "msi") * failure_line(msi_failure)]
+
+
+def trip_mark_values(verdict) -> list[tuple]:
+    """What :func:`trip_marks` draws of a verdict, per panel with limits (bow heave, MSI):
+    its limits, and the first failure's time if the failure is that panel's (else None)."""
+    limits = verdict.get("limits", (np.nan,) * 3)
+    failure = verdict.get("failure", "")
+    return [((limits[1],), verdict["failure_time"] if failure.startswith("operation") else None),
+            ((limits[0], limits[2]),
+             verdict["failure_time"] if failure.startswith("sail-") else None)]
 
 
 # --------------------------------------------------------------------------------------------

@@ -255,62 +255,84 @@ _Verdict = hv.streams.Stream.define("Verdict", verdict={})
 
 
 class TripView(pn.viewable.Viewer):
-    """The selected trip's time series, phases shaded, limits drawn, first failure marked;
-    the pointer's time moves the vessel on the map."""
+    """The selected trip's time series on one time axis, phases shaded, limits drawn, first
+    failure marked, and with speed adaptation the speeds sailed; the pointer's time moves the
+    vessel on the map."""
 
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
         self.state = state
-        self._cached = (object(), None)  # (trip shown, its panels): nothing shown yet
         st = state
-        # The trip feeds the five panels (a new trip: one update of each); the verdict also
-        # feeds the marks of the two panels with limits (new limits: those two only).
-        self._trip = hv.streams.Pipe(data=st.trip)
-        self._verdict = _Verdict(verdict=st.verdict)
-        # cache_size=1: one frame per map
-        spans = [hv.DynamicMap(partial(self._spans, i), streams=[self._trip], cache_size=1)
-                 for i in range(5)]
-        bodies = [hv.DynamicMap(partial(self._body, i), streams=[self._trip],
-                                cache_size=1) for i in range(5)]
-        marks = [hv.DynamicMap(partial(self._marks_of, i), streams=[self._trip, self._verdict],
-                               cache_size=1) for i in range(2)]
+        self._panels = (object(), None)  # (trip shown, its panels): nothing shown yet
+        self._marks = (object(), None, None)  # (trip, verdict, their marks)
+        self._plot = pn.pane.HoloViews(self._layout_of(st.trip), sizing_mode="stretch_width",
+                                       linked_axes=False, css_classes=["owm-trip-plot"])
         st.param.watch(self._on_trip, ["trip"])
         st.param.watch(self._on_verdict, ["verdict"])
-        self._dmaps = [(spans[i] * bodies[i] * marks[i] if i < 2 else spans[i] * bodies[i])
-                       .opts(**plots.trip_panel_options(i)) for i in range(5)]
-        self._pointers = []
-        for dmap in spans:  # pointer streams reach the browser from single-element maps
-            pointer = hv.streams.PointerX(source=dmap)
-            pointer.add_subscriber(self._on_pointer)
-            self._pointers.append((dmap, pointer))
         title = pn.pane.Markdown(pn.bind(self._title, st.param.verdict),
                                  css_classes=["owm-trip-title"], sizing_mode="stretch_width")
-        plot = pn.pane.HoloViews(hv.Layout(self._dmaps).cols(1), sizing_mode="stretch_width",
-                                 linked_axes=False, css_classes=["owm-trip-plot"])
-        self._layout = pn.Column(title, plot, css_classes=["owm-trip"],
+        speeds = pn.pane.Markdown(pn.bind(self._speed_note, st.param.trip),
+                                  css_classes=["owm-trip-speed-note"],
+                                  sizing_mode="stretch_width")
+        self._layout = pn.Column(title, self._plot, speeds, css_classes=["owm-trip"],
                                  sizing_mode="stretch_width")
 
-    @staticmethod
-    def _spans(i, data):
-        return plots.phase_spans(data, panel=i)
+    def _layout_of(self, trip):
+        """One map per panel (its shading, curves and, on the bow-heave and MSI panels, the
+        limits): a new trip updates each panel once, a new verdict only the two with limits.
+        The panels share one time axis, labelled under the last."""
+        self._n = n = plots.trip_panel_count(trip)
+        self._trip = hv.streams.Pipe(data=trip)
+        self._verdicts = [_Verdict(verdict=self.state.verdict) for _ in range(2)]
+        self._dmaps = [hv.DynamicMap(partial(self._panel, i), cache_size=1,
+                                     streams=[self._trip, self._verdicts[i]] if i < 2
+                                     else [self._trip]).opts(
+            **plots.trip_panel_options(i, time_axis=i == n - 1)) for i in range(n)]
+        self._pointers = []
+        for dmap in self._dmaps:
+            pointer = hv.streams.PointerX(source=dmap)
+            pointer.add_subscriber(self._on_pointer)
+            self._pointers.append(pointer)  # streams hold their source weakly
+        return hv.Layout(self._dmaps).cols(1)
 
-    def _body(self, i, data):
-        if self._cached[0] is not data:  # build the five panels' data once per trip
-            self._cached = (data, plots.trip_bodies(data))
-        return self._cached[1][i]
-
-    @staticmethod
-    def _marks_of(i, data, verdict):
-        return plots.trip_marks(data, verdict)[i]
+    def _panel(self, i, data, verdict=None):
+        if self._panels[0] is not data:  # the panels' data once per trip
+            self._panels = (data, plots.trip_layers(data))
+        panel = self._panels[1][i]
+        if verdict is None:
+            return panel
+        if self._marks[0] is not data or self._marks[1] is not verdict:
+            self._marks = (data, verdict, plots.trip_marks(data, verdict))
+        return panel * self._marks[2][i]
 
     def _on_trip(self, *events):
         st = self.state
-        self._verdict.update(verdict=st.verdict)  # no event: the trip's sends it along
+        if plots.trip_panel_count(st.trip) != self._n:  # adaptation on or off: a panel more
+            self._plot.object = self._layout_of(st.trip)  # or less, a new layout
+            return
+        for stream in self._verdicts:  # no event: the trip's sends it along
+            stream.update(verdict=st.verdict)
         self._trip.send(st.trip)
 
     def _on_verdict(self, *events):
-        if self._verdict.verdict is not self.state.verdict:  # not sent with a new trip
-            self._verdict.event(verdict=self.state.verdict)
+        new = self.state.verdict
+        if self._verdicts[0].verdict is new:  # sent with a new trip
+            return
+        # only the panels whose marks change (a new MSI limit: not the bow-heave panel)
+        for stream, shown, drawn in zip(self._verdicts, plots.trip_mark_values(new),
+                                        plots.trip_mark_values(self._verdicts[0].verdict),
+                                        strict=True):
+            if repr(shown) != repr(drawn):  # repr: NaN limits compare equal
+                stream.event(verdict=new)
+            else:
+                stream.update(verdict=new)
+
+    @staticmethod
+    def _speed_note(trip):
+        if trip is None or plots.trip_is_adapted(trip):
+            return ""
+        return ("*Speed through the water*: shown with speed adaptation on (the Speed "
+                "adaptation card); without it the vessel sails the route's planned leg speeds.")
 
     @staticmethod
     def _title(verdict):
