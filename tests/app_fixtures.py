@@ -8,6 +8,7 @@
   aborted and recorded; the tests fail if one was attempted.
 """
 
+import contextlib
 import os
 import re
 import signal
@@ -278,3 +279,26 @@ def open_page(browser, server, *, viewport=(1600, 1100), timeout=90_000, **conte
     page.evaluate(BOKEH_JS)
     ARTIFACTS.mkdir(exist_ok=True)
     return {"page": page, "context": context, "blocked": blocked, "errors": errors}
+
+
+@contextlib.contextmanager
+def served_page(tmp_path_factory, browser, name: str, *, timeout=90_000):
+    """A server of its own (data in a temporary folder ``name``) and one page of it
+    (:func:`open_page`), for a module's tests; both closed at the end."""
+    server = start_server(tmp_path_factory.mktemp(name))
+    opened = open_page(browser, server, timeout=timeout)
+    try:
+        yield {**opened, "server": server}
+    finally:
+        opened["context"].close()
+        server.stop()
+
+
+@contextlib.contextmanager
+def stays_offline(opened):
+    """The page of :func:`open_page` while a test uses it: the test fails if the page asked
+    for anything off the machine meanwhile, or raised a JavaScript error."""
+    before = len(opened["blocked"])
+    yield opened["page"]
+    assert opened["blocked"][before:] == [], "the page asked for resources off the machine"
+    assert opened["errors"] == []

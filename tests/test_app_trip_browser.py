@@ -10,9 +10,9 @@ import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     browser_type_launch_args,
-    open_page,
     panel_state_reset,
-    start_server,
+    served_page,
+    stays_offline,
 )
 
 pytestmark = pytest.mark.browser
@@ -48,22 +48,15 @@ TITLES = ["Bow heave at the transfer point", "Motion sickness incidence", "Signi
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, browser):
-    server = start_server(tmp_path_factory.mktemp("trip"))
-    opened = open_page(browser, server, timeout=TIMEOUT)
-    opened["page"].evaluate(f"window.owmTitles = {TITLES!r}")
-    try:
-        yield {**opened, "server": server}
-    finally:
-        opened["context"].close()
-        server.stop()
+    with served_page(tmp_path_factory, browser, "trip", timeout=TIMEOUT) as opened:
+        opened["page"].evaluate(f"window.owmTitles = {TITLES!r}")
+        yield opened
 
 
 @pytest.fixture
 def page(app):
-    before = len(app["blocked"])
-    yield app["page"]
-    assert app["blocked"][before:] == [], "the page asked for resources off the machine"
-    assert app["errors"] == []
+    with stays_offline(app) as page:
+        yield page
 
 
 def panels(page, n):
