@@ -286,14 +286,18 @@ class TripView(pn.viewable.Viewer):
         self._verdicts = [_Verdict(verdict=self.state.verdict) for _ in range(2)]
         self._dmaps = [hv.DynamicMap(partial(self._panel, i), cache_size=1,
                                      streams=[self._trip, self._verdicts[i]] if i < 2
-                                     else [self._trip]).opts(
-            **plots.trip_panel_options(i, time_axis=i == n - 1)) for i in range(n)]
+                                     else [self._trip]) for i in range(n)]
+        # A pointer stream reaches the browser only from a single-element map: an empty,
+        # never redrawn layer of each panel carries it.
         self._pointers = []
-        for dmap in self._dmaps:
-            pointer = hv.streams.PointerX(source=dmap)
+        for _ in range(n):
+            layer = hv.DynamicMap(lambda: plots.phase_spans(None))
+            pointer = hv.streams.PointerX(source=layer)
             pointer.add_subscriber(self._on_pointer)
-            self._pointers.append(pointer)  # streams hold their source weakly
-        return hv.Layout(self._dmaps).cols(1)
+            self._pointers.append((layer, pointer))  # streams hold their source weakly
+        return hv.Layout([(dmap * layer).opts(**plots.trip_panel_options(
+            i, time_axis=i == n - 1)) for i, (dmap, (layer, _)) in enumerate(
+                zip(self._dmaps, self._pointers, strict=True))]).cols(1)
 
     def _panel(self, i, data, verdict=None):
         if self._panels[0] is not data:  # the panels' data once per trip
