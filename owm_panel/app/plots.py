@@ -50,6 +50,7 @@ __all__ = [
     "trip_panel_count",
     "trip_panel_options",
     "trip_panels",
+    "trip_pointer_layer",
     "trip_track",
     "validation_scatter",
     "vessel_marker",
@@ -549,6 +550,11 @@ def trip_marks(trip, verdict) -> list[hv.Overlay]:
 
     return [limit_line([(1, bow)], "bow_heave") * failure_line(bow_failure),
             limit_line([(0, out), (2, back)], "msi") * failure_line(msi_failure)]
+
+
+def trip_pointer_layer() -> hv.VLines:
+    """An empty layer on the trip panels' time axis, drawn once (it carries the pointer)."""
+    return _trip_template("failure").clone()
 
 
 def trip_mark_values(verdict) -> list[tuple]:

@@ -291,7 +291,7 @@ class TripView(pn.viewable.Viewer):
         # never redrawn layer of each panel carries it.
         self._pointers = []
         for _ in range(n):
-            layer = hv.DynamicMap(lambda: plots.phase_spans(None))
+            layer = hv.DynamicMap(plots.trip_pointer_layer)
             pointer = hv.streams.PointerX(source=layer)
             pointer.add_subscriber(self._on_pointer)
             self._pointers.append((layer, pointer))  # streams hold their source weakly
