@@ -130,6 +130,12 @@ def test_with_speed_adaptation_a_panel_shows_the_speeds_sailed_in_knots(plan):
         # the skipper's slowing down shows: over ground below the leg's planned speed
         assert (np.asarray(by_label["over ground"], float)
                 < np.asarray(by_label["planned (leg)"], float) - 0.1 / KN).any()
-    finally:
+        # adaptation off again: the five panels, and the note
         plan.scenario.adapt_target = "none"
         assert run(plan), plan.error
+        assert len(figures(root)) == 5
+        assert "speed adaptation" in view.__panel__().objects[-1].object
+    finally:
+        if plan.scenario.adapt_target != "none":
+            plan.scenario.adapt_target = "none"
+            assert run(plan), plan.error

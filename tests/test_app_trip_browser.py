@@ -5,6 +5,7 @@ Screenshots go to ``test-artifacts/``.
 """
 
 import itertools
+import time
 
 import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
@@ -60,8 +61,16 @@ def page(app):
 
 
 def panels(page, n):
+    """The ``n`` trip panels once the trip view's box holds them all (a new layout is laid out
+    in steps: its box grows after its panels are drawn)."""
     page.wait_for_function(f"() => ({PANELS})().length == {n}", polling="raf")
-    return page.evaluate(PANELS)
+    deadline = time.monotonic() + TIMEOUT / 1000
+    while True:
+        shown = page.evaluate(PANELS)
+        box = page.locator(".owm-trip").first.bounding_box()
+        if box["y"] + box["height"] >= shown[-1]["bottom"] - 1 or time.monotonic() > deadline:
+            return shown
+        page.wait_for_timeout(100)
 
 
 def check_spacing(shown):
