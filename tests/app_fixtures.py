@@ -282,11 +282,12 @@ def open_page(browser, server, *, viewport=(1600, 1100), timeout=90_000, **conte
 
 
 @contextlib.contextmanager
-def served_page(tmp_path_factory, browser, name: str, *, timeout=90_000):
+def served_page(tmp_path_factory, browser, name: str, *, timeout=90_000,
+                viewport=(1600, 1100)):
     """A server of its own (data in a temporary folder ``name``) and one page of it
     (:func:`open_page`), for a module's tests; both closed at the end."""
     server = start_server(tmp_path_factory.mktemp(name))
-    opened = open_page(browser, server, timeout=timeout)
+    opened = open_page(browser, server, timeout=timeout, viewport=viewport)
     try:
         yield {**opened, "server": server}
     finally:

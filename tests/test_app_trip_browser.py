@@ -49,7 +49,9 @@ TITLES = ["Bow heave at the transfer point", "Motion sickness incidence", "Signi
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, browser):
-    with served_page(tmp_path_factory, browser, "trip", timeout=TIMEOUT) as opened:
+    # tall enough for the six panels: a screenshot leaves out canvases below the viewport
+    with served_page(tmp_path_factory, browser, "trip", timeout=TIMEOUT,
+                     viewport=(1600, 1500)) as opened:
         opened["page"].evaluate(f"window.owmTitles = {TITLES!r}")
         yield opened
 
