@@ -24,12 +24,15 @@ import pandas as pd
 from ..nomenclature import label
 
 __all__ = [
+    "CALENDAR_COLOURS",
     "GRID_COLOURS",
     "MARKER_COLOURS",
     "PHASE_COLOURS",
     "alternative_routes",
     "bathymetry_mesh",
+    "calendar_departure",
     "comparison_bars",
+    "departure_columns",
     "failure_marker",
     "grid_cell",
     "land",
@@ -46,6 +49,7 @@ __all__ = [
     "validation_scatter",
     "vessel_marker",
     "waypoints",
+    "window_calendar",
     "window_cells",
     "window_grid_plot",
     "window_titles",
@@ -324,14 +328,146 @@ def window_grid_plot(grid, *, selected=None, height=None) -> hv.Overlay:
 
 
 def grid_cell(grid, x: float, y: float) -> tuple[int, int] | None:
-    """(day index, hour) of the cell of :func:`window_grid_plot` at (x, y), or None."""
+    """(day index, hour) of the cell of :func:`window_grid_plot` at (x, y), or None (between
+    two blocks, or at an hour that is not a column of ``grid``)."""
     if grid is None:
         return None
     n = grid.sizes["date"]
     row = int(np.floor(y)) % (n + 1)
     if row >= n or not 0 <= y < 3 * (n + 1):
         return None  # the gap between two blocks
-    return n - 1 - row, round(x)
+    hour = round(x)
+    if hour not in {int(h) for h in grid["hour"].values}:
+        return None
+    return n - 1 - row, hour
+
+
+def departure_columns(grid, hours):
+    """The columns of a window grid at the hours trips depart.
+
+    A grid's columns are the working day's hours (``schedule.working_hours``); trips leave only
+    at ``schedule.departure_hours``, so a green cell at another hour is no window a planner can
+    use. Hours that are not whole or not columns of the grid are left out; when none is left
+    (departures outside the working day) the grid is returned whole.
+
+    Parameters
+    ----------
+    grid : xarray.Dataset or None
+        A window grid (:func:`owm_panel.windows.window_grid`).
+    hours : sequence of float [h UTC]
+        The departure hours.
+    """
+    if grid is None:
+        return None
+    wanted = {int(h) for h in hours if float(h) == int(h)}
+    keep = [int(h) for h in grid["hour"].values if int(h) in wanted]
+    if not keep or len(keep) == grid.sizes["hour"]:
+        return grid
+    return grid.sel(hour=keep)
+
+
+# --------------------------------------------------------------------------------------------
+# Calendar of a long plan (a season's hindcast)
+# --------------------------------------------------------------------------------------------
+#: Calendar cells by the share of the day's departures that are feasible: all, more than half,
+#: some, none; grey when every departure of the day is unknown (no data).
+CALENDAR_COLOURS = {"all": "#2ca25f", "most": "#a1d99b", "some": "#fdae6b", "none": "#de2d26",
+                    "no data": "#bdbdbd"}
+_WEEKDAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
+#: Height of a calendar row (a week) [px]: a label of 11 px with room around it.
+CALENDAR_ROW_PX = 24
+
+
+def _calendar_days(evaluated) -> pd.DataFrame:
+    """Per day of departure: its week (0 = the week of the first day, weeks start on Monday),
+    weekday, departures, feasible and unknown ones."""
+    dep = pd.DatetimeIndex(evaluated["departure"].values)
+    day = dep.normalize()
+    frame = pd.DataFrame({"day": day, "feasible": evaluated["feasible"].values.astype(bool),
+                          "unknown": evaluated["unknown"].values.astype(bool)})
+    table = frame.groupby("day").agg(n=("feasible", "size"), feasible=("feasible", "sum"),
+                                     unknown=("unknown", "sum")).reset_index()
+    monday = day.min() - pd.Timedelta(days=day.min().weekday())
+    offset = (pd.DatetimeIndex(table["day"]) - monday).days.values
+    table["week"], table["weekday"] = offset // 7, offset % 7
+    return table
+
+
+def window_calendar(evaluated, *, selected=None) -> hv.Overlay:
+    """A long plan at a glance: one cell per day, weeks as rows (Monday first), coloured by the
+    share of the day's departures that are feasible, labelled "feasible/departures".
+
+    Parameters
+    ----------
+    evaluated : xarray.Dataset or None
+        Judged trips (``departure``, ``feasible``, ``unknown`` per trip).
+    selected : numpy.datetime64, optional
+        A departure; its day is outlined.
+
+    Returns
+    -------
+    hv.Overlay
+        hv.Rectangles (the cells; day ``d`` of week ``w`` spans x ∈ [d, d + 1],
+        y ∈ [−w − 1, −w]: :func:`calendar_departure` inverts this for a click) under
+        hv.Labels (the counts). Unknown departures are never counted feasible.
+    """
+    columns = ("x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "date", "text")
+    if evaluated is None:
+        cells = pd.DataFrame({c: [] for c in columns})
+        weeks, ticks = 1, [(-0.5, "")]
+    else:
+        table = _calendar_days(evaluated)
+        n, ok, unknown = (table[k].values for k in ("n", "feasible", "unknown"))
+        kind = np.select([unknown == n, ok == n, 2 * ok > n, ok > 0],
+                         ["no data", "all", "most", "some"], "none")
+        chosen = np.zeros(len(table), bool)
+        if selected is not None:
+            chosen = (table["day"].values == np.datetime64(pd.Timestamp(selected).normalize(),
+                                                          "ns"))
+        x, y = table["weekday"].values.astype(float), -table["week"].values.astype(float)
+        days = pd.DatetimeIndex(table["day"])
+        text = [f"{a} of {b} departures feasible" + (f", {u} unknown" if u else "")
+                for a, b, u in zip(ok, n, unknown, strict=True)]
+        cells = pd.DataFrame({
+            "x0": x, "y0": y - 1.0, "x1": x + 1.0, "y1": y,
+            "colour": pd.Series(CALENDAR_COLOURS)[kind].values,
+            "edge": np.where(chosen, "#000000", "#ffffff"),
+            "edge_width": np.where(chosen, 3.0, 1.0), "date": days.strftime("%a %d %b %Y"),
+            "text": text}).sort_values("edge_width", kind="stable")
+        weeks = int(table["week"].max()) + 1
+        first = days.min() - pd.Timedelta(days=days.min().weekday())
+        ticks = [(-w - 0.5, (first + pd.Timedelta(weeks=w)).strftime("%d %b"))
+                 for w in range(weeks)]
+    rects = hv.Rectangles(cells, kdims=list(columns[:4]), vdims=list(columns[4:])).opts(
+        color="colour", line_color="edge", line_width="edge_width", tools=["hover"],
+        hover_tooltips=[("", "@date"), ("", "@text")],
+        title="Feasible departures per day (click a day for its first feasible trip)",
+        xlabel="", ylabel="Week of", xticks=[(i + 0.5, d) for i, d in enumerate(_WEEKDAYS)],
+        yticks=ticks, xaxis="top", xlim=(0, 7), ylim=(-weeks, 0),
+        height=110 + CALENDAR_ROW_PX * weeks, responsive=True, toolbar=None)
+    if evaluated is None:
+        labels = pd.DataFrame({"x": [], "y": [], "count": []})
+    else:
+        labels = pd.DataFrame({"x": x + 0.5, "y": y - 0.5,
+                               "count": [f"{a}/{b}" for a, b in zip(ok, n, strict=True)]})
+    counts = hv.Labels(labels, kdims=["x", "y"], vdims=["count"]).opts(
+        text_font_size="8pt", text_color="#222222")
+    return rects * counts
+
+
+def calendar_departure(evaluated, x: float, y: float):
+    """The departure a click at (x, y) on :func:`window_calendar` selects: the first feasible
+    one of that day, else its first; None outside the days."""
+    if evaluated is None or not (0 <= x < 7 and y < 0):
+        return None
+    table = _calendar_days(evaluated)
+    hit = table[(table["weekday"] == int(np.floor(x))) & (table["week"] == int(np.floor(-y)))]
+    if hit.empty:
+        return None
+    dep = evaluated["departure"].values
+    on_day = dep.astype("datetime64[D]") == np.datetime64(hit["day"].iloc[0], "D")
+    feasible = on_day & evaluated["feasible"].values.astype(bool)
+    return dep[np.nonzero(feasible if feasible.any() else on_day)[0][0]]
 
 
 # --------------------------------------------------------------------------------------------

@@ -159,7 +159,14 @@ class MapView(pn.viewable.Viewer):
 class WindowsView(pn.viewable.Viewer):
     """The seed's Figure 10: bow heave at the site, max MSI out, max MSI back, per day and
     departure hour, green within the limits, red above, night shaded; click a cell to select
-    that departure."""
+    that departure. Only the hours at which trips depart are columns. A plan of more than
+    :data:`CALENDAR_AFTER_DAYS` days (a season's hindcast) is drawn as a calendar instead: a
+    cell per day, weeks as rows, coloured by the share of its departures that are feasible;
+    a click selects the day's first feasible trip."""
+
+    #: Longer plans are drawn as a calendar: beyond two weeks, three blocks of day rows no
+    #: longer fit a screen at a readable row height.
+    CALENDAR_AFTER_DAYS = 14
 
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
@@ -167,28 +174,53 @@ class WindowsView(pn.viewable.Viewer):
         st = state
         self._drawn_shape = self._shape()
         self._drawn_grid = st.grid is not None
+        self._legend = pn.pane.Markdown(self._legend_text(), sizing_mode="stretch_width",
+                                        css_classes=["owm-grid-legend"])
         self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
-        st.param.watch(self._on_change, ["grid", "verdict"])
+        st.param.watch(self._on_change, ["grid", "verdict", "evaluated"])
         summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
+        # a season has a line per day: they scroll in a box of a few lines
         days = pn.pane.Markdown(pn.bind(lambda *_: st.go_no_go(), st.param.evaluated),
-                                css_classes=["owm-days"], sizing_mode="stretch_width")
-        legend = pn.pane.Markdown(
-            f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
-            f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
-            f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker at "
-            "night at the site. Click a cell to select the trip departing then.",
-            sizing_mode="stretch_width")
-        self._layout = pn.Column(days, summary, legend, self._pane, css_classes=["owm-windows"],
-                                 sizing_mode="stretch_width")
+                                css_classes=["owm-days"], sizing_mode="stretch_width",
+                                styles={"max-height": "11em", "overflow-y": "auto"})
+        self._layout = pn.Column(days, summary, self._legend, self._pane,
+                                 css_classes=["owm-windows"], sizing_mode="stretch_width")
+
+    def _hours(self):
+        sc = self.state.scenario
+        return sorted(float(h) for h in sc.departure_hours)
 
     def _shape(self):
-        """Days and departure hours: they fix the plot's size and axes when it is drawn."""
+        """Days, the departure hours shown and the form (grid or calendar): they fix the
+        plot's size and axes when it is drawn."""
         grid, sc = self.state.grid, self.state.scenario
         if grid is not None:
-            return grid.sizes["date"], tuple(int(h) for h in grid["hour"].values)
-        return (sc.end - sc.start).days + 1, tuple(int(h) for h in sc.window_hours())
+            days = grid.sizes["date"]
+            hours = plots.departure_columns(grid, self._hours())["hour"].values
+        else:
+            days = (sc.end - sc.start).days + 1
+            hours = [h for h in sc.window_hours() if h in self._hours()] or sc.window_hours()
+        form = "calendar" if days > self.CALENDAR_AFTER_DAYS else "grid"
+        return days, tuple(int(h) for h in hours), form
+
+    def _legend_text(self):
+        hours = self._drawn_shape[1]
+        span = f"{hours[0]:02d}:00–{hours[-1]:02d}:00" if hours else ""
+        if self._drawn_shape[2] == "calendar":
+            c = plots.CALENDAR_COLOURS
+            return (f"<span style='color:{c['all']}'>■</span> every departure feasible "
+                    f"<span style='color:{c['most']}'>■</span> more than half "
+                    f"<span style='color:{c['some']}'>■</span> some "
+                    f"<span style='color:{c['none']}'>■</span> none "
+                    f"<span style='color:{c['no data']}'>■</span> no data; each day counts its "
+                    f"departures {span} UTC. Click a day to select its first feasible trip.")
+        return (f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
+                f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
+                f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker "
+                f"at night at the site. Columns: the departure hours {span} UTC (trips depart "
+                "at no other hour). Click a cell to select the trip departing then.")
 
     def _selected(self):
         grid, verdict = self.state.grid, self.state.verdict
@@ -199,8 +231,18 @@ class WindowsView(pn.viewable.Viewer):
                 return day, dep.hour
         return None
 
+    def _shown(self):
+        """What the plot shows: the grid (or, as a calendar, the judged trips) and the
+        selected cell (or departure)."""
+        st = self.state
+        if self._drawn_shape[2] == "calendar":
+            verdict = st.verdict
+            return st.evaluated, (np.datetime64(pd.Timestamp(verdict["departure"]), "ns")
+                                  if verdict else None)
+        return st.grid, self._selected()
+
     def _plot(self):
-        self._sent = (self.state.grid, self._selected())  # what the plot shows
+        self._sent = self._shown()  # what the plot shows
         self._cells = hv.streams.Pipe(data=self._sent)
         content = hv.DynamicMap(self._content, streams=[self._cells])
         # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
@@ -214,7 +256,10 @@ class WindowsView(pn.viewable.Viewer):
         return (content * hit).opts(show_legend=False, active_tools=["pan"])
 
     def _content(self, data):
-        grid, selected = data
+        shown, selected = data
+        if self._drawn_shape[2] == "calendar":
+            return plots.window_calendar(shown, selected=selected)
+        grid = plots.departure_columns(shown, self._hours())
         height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
         return (plots.window_cells(grid, selected=selected, height=height)
                 * plots.window_titles(grid))
@@ -225,9 +270,10 @@ class WindowsView(pn.viewable.Viewer):
             # size and axes are fixed when first drawn; the first results (or none any more)
             # get a new plot too, drawn as a page opened with results is
             self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
+            self._legend.object = self._legend_text()
             self._pane.object = self._plot()
             return
-        shown = (grid, self._selected())
+        shown = self._shown()
         if self._sent[0] is shown[0] and self._sent[1] == shown[1]:
             return  # a new verdict of the same cell on the same grid (a trip input changed)
         self._sent = shown
@@ -239,9 +285,15 @@ class WindowsView(pn.viewable.Viewer):
     def _on_tap(self, x=None, y=None):
         if x is None or y is None:
             return
-        cell = plots.grid_cell(self.state.grid, x, y)
+        st = self.state
+        if self._drawn_shape[2] == "calendar":
+            departure = plots.calendar_departure(st.evaluated, x, y)
+            if departure is not None:
+                st.select_departure(departure)
+            return
+        cell = plots.grid_cell(plots.departure_columns(st.grid, self._hours()), x, y)
         if cell is not None:
-            self.state.select_cell(*cell)
+            st.select_cell(*cell)
 
     def __panel__(self):
         return self._layout
