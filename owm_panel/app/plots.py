@@ -441,7 +441,7 @@ def window_calendar(evaluated, *, selected=None) -> hv.Overlay:
     rects = hv.Rectangles(cells, kdims=list(columns[:4]), vdims=list(columns[4:])).opts(
         color="colour", line_color="edge", line_width="edge_width", tools=["hover"],
         hover_tooltips=[("", "@date"), ("", "@text")],
-        title="Feasible departures per day (click a day for its first feasible trip)",
+        title="Feasible departures per day",
         xlabel="", ylabel="Week of", xticks=[(i + 0.5, d) for i, d in enumerate(_WEEKDAYS)],
         yticks=ticks, xaxis="top", xlim=(0, 7), ylim=(-weeks, 0),
         height=110 + CALENDAR_ROW_PX * weeks, responsive=True, toolbar=None)
