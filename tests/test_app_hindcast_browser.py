@@ -5,6 +5,8 @@ labels apart, and a click must still open a trip of the clicked day. Measured on
 through BokehJS's public model and scale API (``owm.pixel``), as the other browser tests do.
 """
 
+import itertools
+
 import pandas as pd
 import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
@@ -55,7 +57,7 @@ def test_the_hindcast_reads_with_rows_of_a_readable_height(page):
     ys, font = ticks
     assert len(ys) >= 26  # a label per week of the 26 weeks
     font_px = float(font.rstrip("ptx")) * (4 / 3 if font.endswith("pt") else 1)
-    assert min(b - a for a, b in zip(ys, ys[1:], strict=False)) >= font_px + 2
+    assert min(b - a for a, b in itertools.pairwise(ys)) >= font_px + 2
     # no text written on the plot is taller than the rows it sits in
     sizes = p.evaluate("""() => owm.figures().flatMap(f => f.renderers).filter(
         r => r.glyph && r.glyph.type == 'Text').map(r => String(r.glyph.text_font_size.value
