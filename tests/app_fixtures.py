@@ -255,7 +255,7 @@ def expected_summary(res, msi_out):
     t = res.trips
     feasible = ((phase_max(t, "msi", 0) <= msi_out) & (phase_max(t, "bow_heave", 1) <= 0.6)
                 & (phase_max(t, "msi", 2) <= 50.0))
-    g = res.grid
+    g = res.grid.sel(hour=list(range(6, 13)))  # the departure hours, the grid's columns
     hours = ((g["bow_heave_site"] <= 0.6) & (g["msi_max_out"] <= msi_out)).values
     return (f"{int(feasible.sum())} of {feasible.size} departures feasible",
             f"window grid: {int(hours.sum())} of {hours.size} hours workable")

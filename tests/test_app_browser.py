@@ -128,7 +128,9 @@ def test_app_opens_offline_on_the_forecast(offline_page, reference, app):
         page, ".owm-summary")
     assert page.locator(".owm-scenario select").input_value().endswith(
         "horns_rev3_forecast.toml")
-    assert len(column(page, "grid", "colour").split("|")) == 3 * reference.grid["hour"].size * (
+    # the grid's columns: the departure hours 06–12 (not the working day's 06–20)
+    departures = sorted(Scenario.from_toml(DEFAULT_SCENARIO).departure_hours)
+    assert len(column(page, "grid", "colour").split("|")) == 3 * len(departures) * (
         reference.grid["date"].size)
     page.screenshot(path=str(ARTIFACTS / "app_page.png"), full_page=True)
     for css, name in ((".owm-map", "map"), (".owm-windows", "windows"), (".owm-trip", "trip"),
@@ -173,7 +175,7 @@ def test_limit_change_redraws_the_window_grid(offline_page, reference, app):
     blocks = column(page, "grid", "block").split("|")
     red_out = sum(b.startswith("Max MSI Port") and s.startswith("exceeded")
                   for b, s in zip(blocks, statuses, strict=True))
-    assert red_out == int((grid["msi_max_out"].values > 12).sum())
+    assert red_out == int((grid["msi_max_out"].sel(hour=list(range(6, 13))).values > 12).sum())
     assert new != colours and page.locator(".owm-grid").screenshot() != before_png
     # more samples of the same latency (the first change of a session also warms caches),
     # also timed inside the page: from the Enter key event to the grid's new data (without

@@ -3,6 +3,7 @@ in real headless Chromium, fully offline. One server for the module, one page pe
 Full-page screenshots go to ``test-artifacts/`` and, for the README, to ``docs/images/``.
 """
 
+import re
 import shutil
 
 import pytest
@@ -17,6 +18,9 @@ from app_fixtures import (  # noqa: F401  (fixtures)
 
 pytestmark = pytest.mark.browser
 TIMEOUT = 90_000  # [ms] a loaded CI machine builds a page slowly
+#: The open sidebar of a phone, at most: the run, the limits, the landing and the schedule
+#: open, the other cards collapsed. [px]
+PHONE_SIDEBAR_PX = 2000
 IMAGES = PROJECT / "docs" / "images"
 #: An iPhone's browser identifies itself so (Safari on iOS 17).
 PHONE_AGENT = ("Mozilla/5.0 (iPhone; CPU iPhone OS 17_0 like Mac OS X) AppleWebKit/605.1.15 "
@@ -84,7 +88,88 @@ def test_a_phone_lays_out_at_its_width_with_the_sidebar_collapsed(browser, serve
     assert page.evaluate("() => window.innerWidth") == 390
     sidebar = page.locator("#sidebar")
     assert not sidebar.is_visible() or sidebar.bounding_box()["width"] < 10
+    # the main area does not scroll sideways: the map fits the phone's width
+    widths = page.evaluate("""() => [document.documentElement.scrollWidth,
+        document.querySelector('#main').scrollWidth,
+        document.querySelector('#main').clientWidth]""")
+    assert widths[0] <= 390 and widths[1] <= widths[2], widths
+    chart = box(page, ".owm-map")
+    assert chart["x"] >= 0 and chart["x"] + chart["width"] <= 390, chart
     finish(opened, "phone_390x844")
+
+
+def test_a_phone_sidebar_opens_short_with_the_limits_first(browser, server):
+    """On the phone the open sidebar shows the limits, the landing and the schedule; the
+    cards changed less (data, route, speed adaptation, export) open with a tap: the sidebar
+    is at most PHONE_SIDEBAR_PX tall (it was ~3,000 px)."""
+    opened = screen(browser, server, (390, 844), is_mobile=True, has_touch=True,
+                    user_agent=PHONE_AGENT, device_scale_factor=2)
+    page = opened["page"]
+    page.locator("#sidebar-toggle").first.click()
+    page.locator(".owm-msi-out input").wait_for(state="visible")
+    height = page.evaluate("() => document.querySelector('#sidebar').scrollHeight")
+    print(f"phone sidebar open: {height} px")
+    assert height <= PHONE_SIDEBAR_PX, height
+    assert page.locator(".owm-msi-out input").is_visible()
+    assert page.locator(".owm-operation-hours input").is_visible()
+    assert not page.locator(".owm-scenario select").is_visible()  # in the collapsed data card
+    page.screenshot(path=str(ARTIFACTS / "app_screen_phone_sidebar.png"), full_page=True)
+    assert opened["blocked"] == [] and opened["errors"] == []
+    opened["context"].close()
+
+
+def test_the_map_has_one_hover_tool_with_words_and_its_colour_bars(browser, server):
+    """One hover tool on the map (there were eight, up to three tooltips at once), whose
+    tooltips show words ("Leg 2: 21 kn", "Depth 14 m", "Port"), never a column's name; the
+    depth and MSI colour bars; the leg speeds' colours named under the map."""
+    from owm_panel.app.state import DEFAULT_SCENARIO
+    from owm_panel.scenario import Scenario
+
+    opened = screen(browser, server, (1600, 1100))
+    page = opened["page"]
+    found = page.evaluate("""() => {
+        const f = owm.figures().find(f => f.toolbar.tools.some(t => t.type == 'PointDrawTool'));
+        const hovers = f.toolbar.tools.filter(t => t.type == 'HoverTool');
+        const bars = [...f.below, ...f.right, ...f.above, ...f.left].filter(
+            m => m.type == 'ColorBar').map(c => c.title);
+        const infos = hovers.flatMap(h => h.renderers).map(r => Array.from(
+            r.data_source.data.info || ['(no info column)']).map(String));
+        return {hovers: hovers.length, tooltips: hovers.map(h => h.tooltips), bars, infos};
+    }""")
+    assert found["hovers"] == 1, found["hovers"]
+    assert found["tooltips"] == [[["", "@{info}"]]] or found["tooltips"] == [[["", "@info"]]]
+    assert "Depth [m]" in found["bars"] and "MSI [%]" in found["bars"], found["bars"]
+    words = [w for info in found["infos"] for w in info]
+    assert "Port" in words and "Turbine" in words
+    assert any(re.fullmatch(r"Depth \d+ m", w) for w in words)
+    raw = re.compile(r"lon1|lat1|speed_kn|\bway\b|\bleg\b|nan|\?\?\?|no info column")
+    assert not [w for w in words if raw.search(w)]
+    sc = Scenario.from_toml(DEFAULT_SCENARIO)
+    legs = [f"Leg {i + 1}: {p[2]:g} kn" for i, p in enumerate(sc.route_out[:-1])]
+    assert set(legs) <= set(words), legs
+    legend = page.evaluate("owm.text('.owm-map-legend')")
+    for speed in {p[2] for p in sc.route_out[:-1]}:
+        assert f"{speed:g}\u00a0kn" in legend or f"{speed:g} kn" in legend, legend
+    # the legend's swatches are the colours the legs are drawn with
+    swatches = page.locator(".owm-map-legend span[style]").evaluate_all(
+        "els => els.map(e => e.getAttribute('style').split(':')[1].toLowerCase())")
+    drawn = page.evaluate("() => Array.from(new Set(owm.legs().data.colour))")
+    assert sorted(swatches) == sorted(c.lower() for c in drawn), (swatches, drawn)
+    # a real hover over a leg shows its words
+    pts = sc.route_out
+    mid = ((pts[3][0] + pts[4][0]) / 2, (pts[3][1] + pts[4][1]) / 2)
+    page.locator(".owm-map").scroll_into_view_if_needed()
+    x, y = page.evaluate(f"owm.pixel(owm.legs(), {mid[0]}, {mid[1]})")
+    page.mouse.move(x - 5, y - 5)
+    page.mouse.move(x, y, steps=4)
+    page.get_by_text(legs[3], exact=True).first.wait_for()
+    # and over open sea (west of the route), the depth in words
+    x, y = page.evaluate("owm.pixel(owm.legs(), 7.55, 55.35)")
+    page.mouse.move(x, y, steps=4)
+    page.get_by_text(re.compile(r"^Depth \d+ m$")).first.wait_for()
+    page.locator(".owm-map").first.screenshot(path=str(ARTIFACTS / "app_map_hover.png"))
+    assert opened["blocked"] == [] and opened["errors"] == []
+    opened["context"].close()
 
 
 def test_no_plot_takes_the_mouse_wheel_until_asked(browser, server):

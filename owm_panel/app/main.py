@@ -60,6 +60,8 @@ from owm_panel.errors import OwmError
 
 __all__ = ["create_app", "serve"]
 
+#: Sidebar cards a phone opens collapsed (the limits, the landing and the schedule stay open).
+PHONE_COLLAPSED_CARDS = ("Data", "Route and speeds", "Speed adaptation", "Export")
 #: Environment variables read when the app is started by ``panel serve`` without ``--args``.
 ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
 #: Set (non-empty) in the server's environment: one memory line per discarded session.
@@ -104,11 +106,16 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # A phone lays the page out at its own width (the viewport meta tag) and opens with the
     # sidebar collapsed (its toggle in the header shows it).
     agent = (pn.state.headers or {}).get("User-Agent", "") if served else ""
+    phone = "Mobi" in agent
+    sidebar = [controls, AdaptationView(state, adaptation), ExportView(state)]
+    if phone:  # the limits, landing and schedule open; the cards changed less, a tap away
+        for card in pn.Column(*sidebar).select(pn.Card):
+            card.collapsed = card.collapsed or card.title in PHONE_COLLAPSED_CARDS
     page = pn.template.BootstrapTemplate(
         title="owm_panel: crew transfer weather windows from vessel motions",
-        sidebar=[controls, AdaptationView(state, adaptation), ExportView(state)],
+        sidebar=sidebar,
         sidebar_width=400, meta_viewport="width=device-width, initial-scale=1",
-        collapsed_sidebar="Mobi" in agent,
+        collapsed_sidebar=phone,
         header_background="#0b3d5c",
         # none: the header's spinner restyles itself on and off around every callback; runs
         # show the progress bar and status
@@ -122,9 +129,13 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # The window grid beside the map where the screen is wide enough for both, else below it
     # (a flex box that wraps), never squeezed into a narrow column.
     plan = pn.Column(
-        pn.FlexBox(pn.Column(MapView(state), WhyView(state), width=700),
-                   pn.Column(WindowsView(state), sizing_mode="stretch_width", min_width=460,
-                             styles={"flex": "1 1 460px"}),
+        # a phone: the map's narrow frame in a column of the screen's width (no sideways
+        # scroll)
+        pn.FlexBox(pn.Column(MapView(state, compact=phone), WhyView(state),
+                             **({"sizing_mode": "stretch_width"} if phone else {"width": 700})),
+                   pn.Column(WindowsView(state), sizing_mode="stretch_width",
+                             min_width=None if phone else 460,
+                             styles={"flex": "1 1 100%" if phone else "1 1 460px"}),
                    flex_wrap="wrap", sizing_mode="stretch_width"),
         trip_slot, sizing_mode="stretch_width")
     # dynamic: only the visible tab is in the page, so every update touches fewer models
@@ -134,7 +145,10 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
                              ("Route choice", RouteChoiceView(state, routes)),
                              ("Validation", ValidationView(state, validation)),
                              dynamic=True, sizing_mode="stretch_width",
-                             css_classes=["owm-tabs"]))
+                             css_classes=["owm-tabs"],
+                             # a phone: the tab titles wrap to a second line, not off screen
+                             stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"]
+                             if phone else []))
 
     def first_run():
         # Start the first simulation once the page is shown, never in the page's construction.

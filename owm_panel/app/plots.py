@@ -26,6 +26,7 @@ from ..nomenclature import label
 __all__ = [
     "CALENDAR_COLOURS",
     "GRID_COLOURS",
+    "LEG_SPEED_RANGE",
     "MARKER_COLOURS",
     "PHASE_COLOURS",
     "alternative_routes",
@@ -36,6 +37,7 @@ __all__ = [
     "failure_marker",
     "grid_cell",
     "land",
+    "leg_colours",
     "monthly_bars",
     "phase_spans",
     "place_markers",
@@ -73,7 +75,14 @@ def _panel_time(i: int) -> hv.Dimension:
     axis only ever widens (to the union of every trip shown). The axis title is the panel's
     ``xlabel`` (:func:`trip_panel_options`)."""
     return _TIME if i == 0 else hv.Dimension(f"time_{i}", label=f"Time of panel {i}")
-_MAP_OPTS = {"tools": ["hover"], "show_legend": False}
+#: One hover tool for the whole map: every layer that answers a hover names itself in words in
+#: its ``info`` column ("Leg 2: 21 kn", "Depth 14 m", "Port"), and HoloViews merges the hover
+#: tools of an overlay's layers that have the same tooltips into one.
+_MAP_HOVER = {"tools": ["hover"], "hover_tooltips": [("", "@info")]}
+_MAP_OPTS = {**_MAP_HOVER, "show_legend": False}
+#: Leg colours by speed over ground, 0–30 kn (Bokeh's Plasma palette, as the legend under the
+#: map draws them).
+LEG_SPEED_RANGE = (0.0, 30.0)
 _GRID_BLOCKS = {
     "bow_heave_site": ("Bow heave at the site", "bow_heave_limit", "m", 2),
     "msi_max_out": ("Max MSI Port → Site", "msi_sail_out_limit", "%", 0),
@@ -85,7 +94,8 @@ _GRID_BLOCKS = {
 # Map
 # --------------------------------------------------------------------------------------------
 def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
-    """Still-water depth [m] on the bathymetry's rectilinear grid (land transparent).
+    """Still-water depth [m] on the bathymetry's rectilinear grid (land transparent), with its
+    colour bar under the map and the depth in words for the map's hover ("Depth 14 m").
 
     Parameters
     ----------
@@ -99,10 +109,15 @@ def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
         lat = bathymetry["latitude"].values
         depth = -bathymetry["elevation"].values.astype(float)
         depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
-    return hv.QuadMesh((lon, lat, depth), kdims=[_LON, _LAT],
-                       vdims=[hv.Dimension("depth", label="Depth [m]")]).opts(
-        cmap="Blues", clim=(0.0, 30.0), tools=["hover"], line_alpha=0)  # depth in the hover:
-    # an overlay shows one colour bar, kept for the track's MSI
+    words = np.where(np.isnan(depth), "Land",
+                     np.char.add(np.char.add("Depth ", np.char.mod(
+                         "%.0f", np.nan_to_num(depth))), " m")).astype(object)
+    return hv.QuadMesh((lon, lat, depth, words), kdims=[_LON, _LAT],
+                       vdims=[hv.Dimension("depth", label="Depth [m]"), "info"]).opts(
+        cmap="Blues", clim=(0.0, 30.0), line_alpha=0, colorbar=True,
+        colorbar_position="bottom", clabel="Depth [m]", **_MAP_HOVER)
+    # the bar below the map: an overlay draws one colour bar per side (the track's MSI at the
+    # right)
 
 
 def land(polygons) -> hv.Polygons:
@@ -117,8 +132,18 @@ def _points(points) -> np.ndarray:
     return np.asarray(points, dtype=float).reshape(-1, 3)
 
 
+def leg_colours(speeds) -> list[str]:
+    """The colour of a leg of each speed [kn] on the map (Plasma over :data:`LEG_SPEED_RANGE`)."""
+    from bokeh.palettes import Plasma256
+
+    lo, hi = LEG_SPEED_RANGE
+    index = np.clip((np.asarray(speeds, float) - lo) / (hi - lo) * 256, 0, 255).astype(int)
+    return [Plasma256[i] for i in np.atleast_1d(index)]
+
+
 def route_legs(points, *, back=None) -> hv.Segments:
-    """The route's legs coloured by their speed over ground [kn].
+    """The route's legs coloured by their speed over ground [kn] (:func:`leg_colours`), each
+    named for the map's hover ("Leg 2: 21 kn", "Way back, leg 1: 20 kn"; legs counted from 1).
 
     Parameters
     ----------
@@ -130,14 +155,16 @@ def route_legs(points, *, back=None) -> hv.Segments:
     rows = []
     for pts, way in ((_points(points), "out"), (_points(back or []), "back")):
         for i in range(len(pts) - 1):
+            name = f"Leg {i + 1}" if way == "out" else f"Way back, leg {i + 1}"
             rows.append((pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], pts[i, 2], way,
-                         i))
-    frame = pd.DataFrame(rows, columns=["lon", "lat", "lon1", "lat1", "speed_kn", "way", "leg"])
+                         i, f"{name}: {pts[i, 2]:g} kn"))
+    frame = pd.DataFrame(rows, columns=["lon", "lat", "lon1", "lat1", "speed_kn", "way", "leg",
+                                        "info"])
+    frame["colour"] = leg_colours(frame["speed_kn"].values) if len(frame) else []
     return hv.Segments(frame, kdims=[_LON, _LAT, "lon1", "lat1"],
                        vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]"), "way",
-                              "leg"]).opts(
-        color="speed_kn", cmap="plasma", clim=(0.0, 30.0), line_width=9, alpha=0.7,
-        **_MAP_OPTS)
+                              "leg", "info", "colour"]).opts(
+        color="colour", line_width=9, alpha=0.7, **_MAP_OPTS)
 
 
 def waypoints(points) -> hv.Points:
@@ -146,18 +173,19 @@ def waypoints(points) -> hv.Points:
     frame = pd.DataFrame({"lon": pts[:, 0], "lat": pts[:, 1], "speed_kn": pts[:, 2]})
     return hv.Points(frame, kdims=[_LON, _LAT],
                      vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]")]).opts(
-        size=11, color="white", line_color="black", line_width=1.5, **_MAP_OPTS)
+        size=11, color="white", line_color="black", line_width=1.5, show_legend=False)
+    # no hover: the legs under the points name their speeds
 
 
 def place_markers(points) -> hv.Points:
     """Port (first waypoint) and turbine (last waypoint) markers."""
     pts = _points(points)
     if len(pts) == 0:
-        frame = pd.DataFrame({"lon": [], "lat": [], "place": []})
+        frame = pd.DataFrame({"lon": [], "lat": [], "place": [], "info": []})
     else:
         frame = pd.DataFrame({"lon": [pts[0, 0], pts[-1, 0]], "lat": [pts[0, 1], pts[-1, 1]],
-                              "place": ["port", "turbine"]})
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place"]).opts(
+                              "place": ["port", "turbine"], "info": ["Port", "Turbine"]})
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place", "info"]).opts(
         marker="square", size=14, color="place", cmap={"port": "#444444",
                                                        "turbine": "#ff7f0e"},
         **_MAP_OPTS)
@@ -165,7 +193,9 @@ def place_markers(points) -> hv.Points:
 
 def trip_track(trip) -> hv.Segments:
     """The selected trip's track: each transit step from (``lon``, ``lat``) to (``lon1``,
-    ``lat1``), coloured by its MSI [%]."""
+    ``lat1``), coloured by its MSI [%] (its colour bar at the right of the map). Not in the
+    map's hover: steps a minute apart, out and back on one route, would stack a dozen lines
+    under the pointer (the trip plot shows the MSI over time)."""
     if trip is None:
         steps = {c: np.array([], float) for c in ("lon", "lat", "lon1", "lat1", "msi")}
     else:
@@ -179,31 +209,33 @@ def trip_track(trip) -> hv.Segments:
     return hv.Segments(pd.DataFrame(steps), kdims=[_LON, _LAT, "lon1", "lat1"],
                        vdims=[hv.Dimension("msi", label=label("msi"))]).opts(
         color="msi", cmap="inferno", clim=(0.0, 50.0), colorbar=True, clabel=label("msi"),
-        line_width=2.5, **_MAP_OPTS)
+        line_width=2.5, show_legend=False)
 
 
 _MARKER_OPTS = {"marker": "triangle", "size": 16, "line_color": "black", **_MAP_OPTS}
 
 
-def _marker(rows, column: str, value: str) -> pd.DataFrame:
-    """One row per (lon, lat) of ``rows``, ``column`` holding ``value``."""
+def _marker(rows, column: str, value: str, info: str) -> pd.DataFrame:
+    """One row per (lon, lat) of ``rows``, ``column`` holding ``value``, ``info`` its words."""
     return pd.DataFrame({"lon": np.array([p[0] for p in rows], float),
                          "lat": np.array([p[1] for p in rows], float),
-                         column: np.array([value] * len(rows), object)})
+                         column: np.array([value] * len(rows), object),
+                         "info": np.array([info] * len(rows), object)})
 
 
 def vessel_marker(position) -> hv.Points:
     """The vessel at the time under the cursor (nothing when there is no cursor)."""
-    frame = _marker([] if position is None else [position], "what", "vessel")
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what"]).opts(
+    frame = _marker([] if position is None else [position], "what", "vessel",
+                    "Vessel at the time under the pointer")
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what", "info"]).opts(
         color=MARKER_COLOURS["vessel"], **_MARKER_OPTS)
 
 
 def failure_marker(failure) -> hv.Points:
     """Where the selected trip first failed a criterion (nothing when it did not)."""
     rows = [failure] if failure is not None and np.isfinite(failure[0]) else []
-    frame = _marker(rows, "failure", "first failure")
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["failure"]).opts(
+    frame = _marker(rows, "failure", "first failure", "First failure of the trip")
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["failure", "info"]).opts(
         color=MARKER_COLOURS["first failure"], **_MARKER_OPTS)
 
 
@@ -707,8 +739,9 @@ def alternative_routes(alternatives) -> hv.Path:
     paths = []
     for i, pts in enumerate(alternatives or []):
         a = _points(pts)
-        paths.append({"lon": a[:, 0], "lat": a[:, 1], "route": f"alternative {i + 1}"})
-    return hv.Path(paths, kdims=[_LON, _LAT], vdims=["route"]).opts(
+        paths.append({"lon": a[:, 0], "lat": a[:, 1], "route": f"alternative {i + 1}",
+                      "info": f"Alternative route {i + 1}"})
+    return hv.Path(paths, kdims=[_LON, _LAT], vdims=["route", "info"]).opts(
         color="#1a1a1a", line_dash="dashed", line_width=2.5, alpha=0.8, **_MAP_OPTS)
 
 

@@ -70,7 +70,16 @@ _Selection = hv.streams.Stream.define("Selection", trip=None, position=None, fai
 
 class MapView(pn.viewable.Viewer):
     """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
-    waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time."""
+    waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time;
+    the depth's colour bar below it, the MSI's at its right, the leg speeds' colours in a
+    line under it, and one hover tool that names what is under the pointer in words."""
+
+    compact = param.Boolean(default=False, doc=(
+        "A narrow map (a phone): its frame fits a 390 px screen"))
+
+    #: Frame width of the map [px]: a desktop's, and a phone's (390 px less the page's
+    #: margins, the latitude axis and the MSI colour bar; the toolbar above the map).
+    FRAME_WIDTH, COMPACT_FRAME_WIDTH = 520, 210
 
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
@@ -78,6 +87,10 @@ class MapView(pn.viewable.Viewer):
         self._shown = None
         self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
                                        css_classes=["owm-map"])
+        sc = state.scenario
+        self._legend = pn.pane.HTML(pn.bind(self._speed_legend, sc.param.route_out,
+                                            sc.param.route_back),
+                                    css_classes=["owm-map-legend"], margin=(0, 10))
         # one watcher: a new selection sets these together, and the map is updated once
         state.param.watch(self._on_selection, ["trip", "cursor_time", "failure_point"])
         state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry"])
@@ -110,19 +123,31 @@ class MapView(pn.viewable.Viewer):
         xlim, ylim = (float(lon.min()), float(lon.max())), (float(lat.min()), float(lat.max()))
         # Equal distances on both axes at the mean latitude, as fixed frame sizes: HoloViews'
         # data_aspect would search the figure's tools on every update.
-        width = 520
+        width = self.COMPACT_FRAME_WIDTH if self.compact else self.FRAME_WIDTH
         height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
                      / np.cos(np.deg2rad(np.mean(ylim))))
         return (base * alternatives * legs * selection * places * self._points).opts(
             # the axes are the bathymetry's, fixed: no ranges from the layers on each update
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
-            apply_ranges=False,
-            active_tools=["point_draw"], title="Route and selected trip "
+            apply_ranges=False, toolbar="above" if self.compact else "right",
+            active_tools=["point_draw"], title="Route and trip (drag the white points)"
+            if self.compact else "Route and selected trip "
             "(drag the white waypoints; a click adds one)", show_legend=False)
 
     @staticmethod
     def _legs(route_out, route_back):
         return plots.route_legs(route_out, back=route_back)
+
+    @staticmethod
+    def _speed_legend(route_out, route_back):
+        """The leg speeds of the route and their colours on the map, in one line."""
+        speeds = sorted({float(p[2]) for pts in (route_out[:-1], (route_back or [])[:-1])
+                         for p in pts})
+        swatches = " ".join(
+            f"<span style='color:{c}'>▬</span>&nbsp;{v:g}&nbsp;kn"
+            for v, c in zip(speeds, plots.leg_colours(speeds), strict=True))
+        return (f"<small>Route colours, by leg speed: {swatches}. Track: its MSI (bar at the "
+                "right); sea: its depth (bar below).</small>")
 
     @staticmethod
     def _selected_layers(trip, position, failure):
@@ -150,7 +175,7 @@ class MapView(pn.viewable.Viewer):
             self._pane.object = self._overlay()
 
     def __panel__(self):
-        return self._pane
+        return pn.Column(self._pane, self._legend, margin=0)
 
 
 # --------------------------------------------------------------------------------------------

@@ -732,7 +732,10 @@ class PlanState(param.Parameterized):
         grid = self.grid
         cells = ""
         if grid is not None:
-            ok = (grid["ok_bow_heave_site"] & grid["ok_msi_max_out"]).values
+            # the hours the grid shows: those at which trips depart
+            hours = [h for h in grid["hour"].values if h in self.scenario.departure_hours]
+            ok = (grid["ok_bow_heave_site"] & grid["ok_msi_max_out"]).sel(
+                hour=hours or grid["hour"].values).values
             cells = f"; window grid: {int(ok.sum())} of {ok.size} hours workable (out + site)"
             if grid.attrs.get("speed_rule"):
                 cells += f", transits under the speed rule {grid.attrs['speed_rule']}"
