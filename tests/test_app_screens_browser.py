@@ -163,6 +163,7 @@ def test_the_map_has_one_hover_tool_with_words_and_its_colour_bars(browser, serv
     page.mouse.move(x - 5, y - 5)
     page.mouse.move(x, y, steps=4)
     page.get_by_text(legs[3], exact=True).first.wait_for()
+    page.locator(".owm-map").first.screenshot(path=str(ARTIFACTS / "app_map_hover_leg.png"))
     # and over open sea (west of the route), the depth in words
     x, y = page.evaluate("owm.pixel(owm.legs(), 7.55, 55.35)")
     page.mouse.move(x, y, steps=4)

@@ -20,6 +20,7 @@ import holoviews as hv
 import holoviews.plotting.bokeh  # registers the backend that .opts() needs
 import numpy as np
 import pandas as pd
+from bokeh.models import HoverTool
 
 from ..nomenclature import label
 
@@ -78,7 +79,9 @@ def _panel_time(i: int) -> hv.Dimension:
 #: One hover tool for the whole map: every layer that answers a hover names itself in words in
 #: its ``info`` column ("Leg 2: 21 kn", "Depth 14 m", "Port"), and HoloViews merges the hover
 #: tools of an overlay's layers that have the same tooltips into one.
-_MAP_HOVER = {"tools": ["hover"], "hover_tooltips": [("", "@info")]}
+#: Each layer names one item (the nearest) under the pointer: a track's steps a minute apart,
+#: out and back on one route, would stack a dozen lines.
+_MAP_HOVER = {"tools": [HoverTool(tooltips=[("", "@info")], limit=1)]}
 _MAP_OPTS = {**_MAP_HOVER, "show_legend": False}
 #: Leg colours by speed over ground, 0–30 kn (Bokeh's Plasma palette, as the legend under the
 #: map draws them).
@@ -193,23 +196,27 @@ def place_markers(points) -> hv.Points:
 
 def trip_track(trip) -> hv.Segments:
     """The selected trip's track: each transit step from (``lon``, ``lat``) to (``lon1``,
-    ``lat1``), coloured by its MSI [%] (its colour bar at the right of the map). Not in the
-    map's hover: steps a minute apart, out and back on one route, would stack a dozen lines
-    under the pointer (the trip plot shows the MSI over time)."""
+    ``lat1``), coloured by its MSI [%] (its colour bar at the right of the map), named for the
+    map's hover ("Sail-out: MSI 23 %")."""
     if trip is None:
         steps = {c: np.array([], float) for c in ("lon", "lat", "lon1", "lat1", "msi")}
+        steps["info"] = np.array([], object)
     else:
         keep = trip["phase"].values >= 0
         lon, lat = trip["lon"].values[keep], trip["lat"].values[keep]
         msi = trip["msi"].values[keep].astype(float)
-        moving = trip["phase"].values[keep] != 1
+        phase = trip["phase"].values[keep]
+        moving = phase != 1
         ok = moving[:-1] & moving[1:]
+        words = np.where(phase[:-1][ok] == 0, "Sail-out: MSI ", "Sail-in: MSI ")
         steps = {"lon": lon[:-1][ok], "lat": lat[:-1][ok], "lon1": lon[1:][ok],
-                 "lat1": lat[1:][ok], "msi": msi[:-1][ok]}
+                 "lat1": lat[1:][ok], "msi": msi[:-1][ok],
+                 "info": np.char.add(np.char.add(words, np.char.mod("%.0f", msi[:-1][ok])),
+                                     " %").astype(object)}
     return hv.Segments(pd.DataFrame(steps), kdims=[_LON, _LAT, "lon1", "lat1"],
-                       vdims=[hv.Dimension("msi", label=label("msi"))]).opts(
+                       vdims=[hv.Dimension("msi", label=label("msi")), "info"]).opts(
         color="msi", cmap="inferno", clim=(0.0, 50.0), colorbar=True, clabel=label("msi"),
-        line_width=2.5, show_legend=False)
+        line_width=2.5, **_MAP_OPTS)
 
 
 _MARKER_OPTS = {"marker": "triangle", "size": 16, "line_color": "black", **_MAP_OPTS}
