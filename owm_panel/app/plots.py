@@ -114,7 +114,7 @@ def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
         depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
     words = np.where(np.isnan(depth), "Land",
                      np.char.add(np.char.add("Depth ", np.char.mod(
-                         "%.0f", np.nan_to_num(depth))), " m")).astype(object)
+                         "%.0f", np.nan_to_num(depth))), " m"))
     return hv.QuadMesh((lon, lat, depth, words), kdims=[_LON, _LAT],
                        vdims=[hv.Dimension("depth", label="Depth [m]"), "info"]).opts(
         cmap="Blues", clim=(0.0, 30.0), line_alpha=0, colorbar=True,
