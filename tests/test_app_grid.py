@@ -99,3 +99,24 @@ def test_a_season_is_a_calendar_and_a_click_selects_the_days_first_feasible_trip
         assert pd.Timestamp(ev["departure"].values[hindcast.selected_trip]).normalize() == day
     assert plots.calendar_departure(ev, 7.5, -0.5) is None  # right of Sunday
     assert plots.calendar_departure(ev, 0.5, -40.5) is None  # after the last week
+
+
+def test_the_calendar_follows_a_limit_change(hindcast):
+    """A tighter MSI sail-out limit re-judges the trips (no physics) and the drawn calendar's
+    counts follow: each day's "k of n" is the trips' feasible count under the new limit."""
+    view = WindowsView(hindcast)  # drawn before the change, rendered (once) after it
+    before = int(hindcast.evaluated["feasible"].values.sum())
+    limit = hindcast.scenario.msi_sail_out_limit
+    try:
+        hindcast.scenario.msi_sail_out_limit = 10.0
+        ev = hindcast.evaluated
+        assert float(ev.attrs["msi_sail_out_limit"]) == 10.0
+        after = drawn_cells(view)
+        dep = pd.DatetimeIndex(ev["departure"].values).normalize()
+        feasible = ev["feasible"].values.astype(bool)
+        for date, text in zip(after["date"], after["text"], strict=True):
+            on_day = dep == pd.Timestamp(date)
+            assert text.startswith(f"{int(feasible[on_day].sum())} of {int(on_day.sum())} ")
+        assert int(feasible.sum()) < before
+    finally:
+        hindcast.scenario.msi_sail_out_limit = limit
