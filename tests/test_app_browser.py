@@ -279,6 +279,11 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
     x0, y0 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4]}, {lat[4]})")
     x1, y1 = page.evaluate(f"owm.pixel(owm.waypoints(), {lon[4] - 0.04}, {lat[4] - 0.015})")
     points = column(page, "waypoints", "lon")
+    # The map's hover hit-tests every pointer move; in a loaded headless browser that delays
+    # the gesture's first move past the waypoint, and the drag then grabs nothing (on main as
+    # well). The hover is switched off for the gesture (Bokeh's public ``active``).
+    page.evaluate("() => owm.figures().flatMap(f => f.toolbar.tools).filter("
+                  "t => t.type == 'HoverTool').forEach(t => { t.active = false; })")
     moved = False
     for _ in range(2):
         page.mouse.move(x0, y0)
@@ -297,6 +302,8 @@ def test_drag_a_waypoint_moves_the_route_and_changes_results(offline_page, app):
             page.wait_for_timeout(50)
         if moved:
             break
+    page.evaluate("() => owm.figures().flatMap(f => f.toolbar.tools).filter("
+                  "t => t.type == 'HoverTool').forEach(t => { t.active = true; })")
     assert moved, "two drags of the waypoint did not move it"
     wait_change(page, "owm.column(owm.legs(), 'lon1')", legs)  # the route is redrawn
     # the re-run's results reach the page: the selected trip's "why" changes
