@@ -22,21 +22,27 @@ import holoviews as hv
 import holoviews.plotting.bokeh  # registers the backend that .opts() needs
 import numpy as np
 import pandas as pd
+from bokeh.models import HoverTool
 
 from ..constants import KNOT
 from ..nomenclature import label
 
 __all__ = [
+    "CALENDAR_COLOURS",
     "GRID_COLOURS",
+    "LEG_SPEED_RANGE",
     "MARKER_COLOURS",
     "PHASE_COLOURS",
     "TRIP_PANEL_HEIGHT",
     "alternative_routes",
     "bathymetry_mesh",
+    "calendar_departure",
     "comparison_bars",
+    "departure_columns",
     "failure_marker",
     "grid_cell",
     "land",
+    "leg_colours",
     "monthly_bars",
     "phase_spans",
     "place_markers",
@@ -55,6 +61,7 @@ __all__ = [
     "validation_scatter",
     "vessel_marker",
     "waypoints",
+    "window_calendar",
     "window_cells",
     "window_grid_plot",
     "window_titles",
@@ -72,7 +79,16 @@ _LON, _LAT = hv.Dimension("lon", label="Longitude [°E]"), hv.Dimension("lat",
 _TIME = hv.Dimension("time", label="Time [UTC]")
 
 
-_MAP_OPTS = {"tools": ["hover"], "show_legend": False}
+#: One hover tool for the whole map: every layer that answers a hover names itself in words in
+#: its ``info`` column ("Leg 2: 21 kn", "Depth 14 m", "Port"), and HoloViews merges the hover
+#: tools of an overlay's layers that have the same tooltips into one.
+#: Each layer names one item (the nearest) under the pointer: a track's steps a minute apart,
+#: out and back on one route, would stack a dozen lines.
+_MAP_HOVER = {"tools": [HoverTool(tooltips=[("", "@info")], limit=1)]}
+_MAP_OPTS = {**_MAP_HOVER, "show_legend": False}
+#: Leg colours by speed over ground, 0–30 kn (Bokeh's Plasma palette, as the legend under the
+#: map draws them).
+LEG_SPEED_RANGE = (0.0, 30.0)
 _GRID_BLOCKS = {
     "bow_heave_site": ("Bow heave at the site", "bow_heave_limit", "m", 2),
     "msi_max_out": ("Max MSI Port → Site", "msi_sail_out_limit", "%", 0),
@@ -84,7 +100,8 @@ _GRID_BLOCKS = {
 # Map
 # --------------------------------------------------------------------------------------------
 def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
-    """Still-water depth [m] on the bathymetry's rectilinear grid (land transparent).
+    """Still-water depth [m] on the bathymetry's rectilinear grid (land transparent), with its
+    colour bar under the map and the depth in words for the map's hover ("Depth 14 m").
 
     Parameters
     ----------
@@ -98,10 +115,15 @@ def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
         lat = bathymetry["latitude"].values
         depth = -bathymetry["elevation"].values.astype(float)
         depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
-    return hv.QuadMesh((lon, lat, depth), kdims=[_LON, _LAT],
-                       vdims=[hv.Dimension("depth", label="Depth [m]")]).opts(
-        cmap="Blues", clim=(0.0, 30.0), tools=["hover"], line_alpha=0)  # depth in the hover:
-    # an overlay shows one colour bar, kept for the track's MSI
+    words = np.where(np.isnan(depth), "Land",
+                     np.char.add(np.char.add("Depth ", np.char.mod(
+                         "%.0f", np.nan_to_num(depth))), " m"))
+    return hv.QuadMesh((lon, lat, depth, words), kdims=[_LON, _LAT],
+                       vdims=[hv.Dimension("depth", label="Depth [m]"), "info"]).opts(
+        cmap="Blues", clim=(0.0, 30.0), line_alpha=0, colorbar=True,
+        colorbar_position="bottom", clabel="Depth [m]", **_MAP_HOVER)
+    # the bar below the map: an overlay draws one colour bar per side (the track's MSI at the
+    # right)
 
 
 def land(polygons) -> hv.Polygons:
@@ -116,8 +138,18 @@ def _points(points) -> np.ndarray:
     return np.asarray(points, dtype=float).reshape(-1, 3)
 
 
+def leg_colours(speeds) -> list[str]:
+    """The colour of a leg of each speed [kn] on the map (Plasma over :data:`LEG_SPEED_RANGE`)."""
+    from bokeh.palettes import Plasma256
+
+    lo, hi = LEG_SPEED_RANGE
+    index = np.clip((np.asarray(speeds, float) - lo) / (hi - lo) * 256, 0, 255).astype(int)
+    return [Plasma256[i] for i in np.atleast_1d(index)]
+
+
 def route_legs(points, *, back=None) -> hv.Segments:
-    """The route's legs coloured by their speed over ground [kn].
+    """The route's legs coloured by their speed over ground [kn] (:func:`leg_colours`), each
+    named for the map's hover ("Leg 2: 21 kn", "Way back, leg 1: 20 kn"; legs counted from 1).
 
     Parameters
     ----------
@@ -129,14 +161,16 @@ def route_legs(points, *, back=None) -> hv.Segments:
     rows = []
     for pts, way in ((_points(points), "out"), (_points(back or []), "back")):
         for i in range(len(pts) - 1):
+            name = f"Leg {i + 1}" if way == "out" else f"Way back, leg {i + 1}"
             rows.append((pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], pts[i, 2], way,
-                         i))
-    frame = pd.DataFrame(rows, columns=["lon", "lat", "lon1", "lat1", "speed_kn", "way", "leg"])
+                         i, f"{name}: {pts[i, 2]:g} kn"))
+    frame = pd.DataFrame(rows, columns=["lon", "lat", "lon1", "lat1", "speed_kn", "way", "leg",
+                                        "info"])
+    frame["colour"] = leg_colours(frame["speed_kn"].values) if len(frame) else []
     return hv.Segments(frame, kdims=[_LON, _LAT, "lon1", "lat1"],
                        vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]"), "way",
-                              "leg"]).opts(
-        color="speed_kn", cmap="plasma", clim=(0.0, 30.0), line_width=9, alpha=0.7,
-        **_MAP_OPTS)
+                              "leg", "info", "colour"]).opts(
+        color="colour", line_width=9, alpha=0.7, **_MAP_OPTS)
 
 
 def waypoints(points) -> hv.Points:
@@ -145,18 +179,19 @@ def waypoints(points) -> hv.Points:
     frame = pd.DataFrame({"lon": pts[:, 0], "lat": pts[:, 1], "speed_kn": pts[:, 2]})
     return hv.Points(frame, kdims=[_LON, _LAT],
                      vdims=[hv.Dimension("speed_kn", label="Leg speed [kn]")]).opts(
-        size=11, color="white", line_color="black", line_width=1.5, **_MAP_OPTS)
+        size=11, color="white", line_color="black", line_width=1.5, show_legend=False)
+    # no hover: the legs under the points name their speeds
 
 
 def place_markers(points) -> hv.Points:
     """Port (first waypoint) and turbine (last waypoint) markers."""
     pts = _points(points)
     if len(pts) == 0:
-        frame = pd.DataFrame({"lon": [], "lat": [], "place": []})
+        frame = pd.DataFrame({"lon": [], "lat": [], "place": [], "info": []})
     else:
         frame = pd.DataFrame({"lon": [pts[0, 0], pts[-1, 0]], "lat": [pts[0, 1], pts[-1, 1]],
-                              "place": ["port", "turbine"]})
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place"]).opts(
+                              "place": ["port", "turbine"], "info": ["Port", "Turbine"]})
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place", "info"]).opts(
         marker="square", size=14, color="place", cmap={"port": "#444444",
                                                        "turbine": "#ff7f0e"},
         **_MAP_OPTS)
@@ -164,19 +199,25 @@ def place_markers(points) -> hv.Points:
 
 def trip_track(trip) -> hv.Segments:
     """The selected trip's track: each transit step from (``lon``, ``lat``) to (``lon1``,
-    ``lat1``), coloured by its MSI [%]."""
+    ``lat1``), coloured by its MSI [%] (its colour bar at the right of the map), named for the
+    map's hover ("Sail-out: MSI 23 %")."""
     if trip is None:
         steps = {c: np.array([], float) for c in ("lon", "lat", "lon1", "lat1", "msi")}
+        steps["info"] = np.array([], object)
     else:
         keep = trip["phase"].values >= 0
         lon, lat = trip["lon"].values[keep], trip["lat"].values[keep]
         msi = trip["msi"].values[keep].astype(float)
-        moving = trip["phase"].values[keep] != 1
+        phase = trip["phase"].values[keep]
+        moving = phase != 1
         ok = moving[:-1] & moving[1:]
+        words = np.where(phase[:-1][ok] == 0, "Sail-out: MSI ", "Sail-in: MSI ")
         steps = {"lon": lon[:-1][ok], "lat": lat[:-1][ok], "lon1": lon[1:][ok],
-                 "lat1": lat[1:][ok], "msi": msi[:-1][ok]}
+                 "lat1": lat[1:][ok], "msi": msi[:-1][ok],
+                 "info": np.char.add(np.char.add(words, np.char.mod("%.0f", msi[:-1][ok])),
+                                     " %").astype(object)}
     return hv.Segments(pd.DataFrame(steps), kdims=[_LON, _LAT, "lon1", "lat1"],
-                       vdims=[hv.Dimension("msi", label=label("msi"))]).opts(
+                       vdims=[hv.Dimension("msi", label=label("msi")), "info"]).opts(
         color="msi", cmap="inferno", clim=(0.0, 50.0), colorbar=True, clabel=label("msi"),
         line_width=2.5, **_MAP_OPTS)
 
@@ -184,25 +225,27 @@ def trip_track(trip) -> hv.Segments:
 _MARKER_OPTS = {"marker": "triangle", "size": 16, "line_color": "black", **_MAP_OPTS}
 
 
-def _marker(rows, column: str, value: str) -> pd.DataFrame:
-    """One row per (lon, lat) of ``rows``, ``column`` holding ``value``."""
+def _marker(rows, column: str, value: str, info: str) -> pd.DataFrame:
+    """One row per (lon, lat) of ``rows``, ``column`` holding ``value``, ``info`` its words."""
     return pd.DataFrame({"lon": np.array([p[0] for p in rows], float),
                          "lat": np.array([p[1] for p in rows], float),
-                         column: np.array([value] * len(rows), object)})
+                         column: np.array([value] * len(rows), object),
+                         "info": np.array([info] * len(rows), object)})
 
 
 def vessel_marker(position) -> hv.Points:
     """The vessel at the time under the cursor (nothing when there is no cursor)."""
-    frame = _marker([] if position is None else [position], "what", "vessel")
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what"]).opts(
+    frame = _marker([] if position is None else [position], "what", "vessel",
+                    "Vessel at the time under the pointer")
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["what", "info"]).opts(
         color=MARKER_COLOURS["vessel"], **_MARKER_OPTS)
 
 
 def failure_marker(failure) -> hv.Points:
     """Where the selected trip first failed a criterion (nothing when it did not)."""
     rows = [failure] if failure is not None and np.isfinite(failure[0]) else []
-    frame = _marker(rows, "failure", "first failure")
-    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["failure"]).opts(
+    frame = _marker(rows, "failure", "first failure", "First failure of the trip")
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["failure", "info"]).opts(
         color=MARKER_COLOURS["first failure"], **_MARKER_OPTS)
 
 
@@ -327,14 +370,146 @@ def window_grid_plot(grid, *, selected=None, height=None) -> hv.Overlay:
 
 
 def grid_cell(grid, x: float, y: float) -> tuple[int, int] | None:
-    """(day index, hour) of the cell of :func:`window_grid_plot` at (x, y), or None."""
+    """(day index, hour) of the cell of :func:`window_grid_plot` at (x, y), or None (between
+    two blocks, or at an hour that is not a column of ``grid``)."""
     if grid is None:
         return None
     n = grid.sizes["date"]
     row = int(np.floor(y)) % (n + 1)
     if row >= n or not 0 <= y < 3 * (n + 1):
         return None  # the gap between two blocks
-    return n - 1 - row, round(x)
+    hour = round(x)
+    if hour not in {int(h) for h in grid["hour"].values}:
+        return None
+    return n - 1 - row, hour
+
+
+def departure_columns(grid, hours):
+    """The columns of a window grid at the hours trips depart.
+
+    A grid's columns are the working day's hours (``schedule.working_hours``); trips leave only
+    at ``schedule.departure_hours``, so a green cell at another hour is no window a planner can
+    use. Hours that are not whole or not columns of the grid are left out; when none is left
+    (departures outside the working day) the grid is returned whole.
+
+    Parameters
+    ----------
+    grid : xarray.Dataset or None
+        A window grid (:func:`owm_panel.windows.window_grid`).
+    hours : sequence of float [h UTC]
+        The departure hours.
+    """
+    if grid is None:
+        return None
+    wanted = {int(h) for h in hours if float(h) == int(h)}
+    keep = [int(h) for h in grid["hour"].values if int(h) in wanted]
+    if not keep or len(keep) == grid.sizes["hour"]:
+        return grid
+    return grid.sel(hour=keep)
+
+
+# --------------------------------------------------------------------------------------------
+# Calendar of a long plan (a season's hindcast)
+# --------------------------------------------------------------------------------------------
+#: Calendar cells by the share of the day's departures that are feasible: all, more than half,
+#: some, none; grey when every departure of the day is unknown (no data).
+CALENDAR_COLOURS = {"all": "#2ca25f", "most": "#a1d99b", "some": "#fdae6b", "none": "#de2d26",
+                    "no data": "#bdbdbd"}
+_WEEKDAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
+#: Height of a calendar row (a week) [px]: a label of 11 px with room around it.
+CALENDAR_ROW_PX = 24
+
+
+def _calendar_days(evaluated) -> pd.DataFrame:
+    """Per day of departure: its week (0 = the week of the first day, weeks start on Monday),
+    weekday, departures, feasible and unknown ones."""
+    dep = pd.DatetimeIndex(evaluated["departure"].values)
+    day = dep.normalize()
+    frame = pd.DataFrame({"day": day, "feasible": evaluated["feasible"].values.astype(bool),
+                          "unknown": evaluated["unknown"].values.astype(bool)})
+    table = frame.groupby("day").agg(n=("feasible", "size"), feasible=("feasible", "sum"),
+                                     unknown=("unknown", "sum")).reset_index()
+    monday = day.min() - pd.Timedelta(days=day.min().weekday())
+    offset = (pd.DatetimeIndex(table["day"]) - monday).days.values
+    table["week"], table["weekday"] = offset // 7, offset % 7
+    return table
+
+
+def window_calendar(evaluated, *, selected=None) -> hv.Overlay:
+    """A long plan at a glance: one cell per day, weeks as rows (Monday first), coloured by the
+    share of the day's departures that are feasible, labelled "feasible/departures".
+
+    Parameters
+    ----------
+    evaluated : xarray.Dataset or None
+        Judged trips (``departure``, ``feasible``, ``unknown`` per trip).
+    selected : numpy.datetime64, optional
+        A departure; its day is outlined.
+
+    Returns
+    -------
+    hv.Overlay
+        hv.Rectangles (the cells; day ``d`` of week ``w`` spans x ∈ [d, d + 1],
+        y ∈ [−w − 1, −w]: :func:`calendar_departure` inverts this for a click) under
+        hv.Labels (the counts). Unknown departures are never counted feasible.
+    """
+    columns = ("x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "date", "text")
+    if evaluated is None:
+        cells = pd.DataFrame({c: [] for c in columns})
+        weeks, ticks = 1, [(-0.5, "")]
+    else:
+        table = _calendar_days(evaluated)
+        n, ok, unknown = (table[k].values for k in ("n", "feasible", "unknown"))
+        kind = np.select([unknown == n, ok == n, 2 * ok > n, ok > 0],
+                         ["no data", "all", "most", "some"], "none")
+        chosen = np.zeros(len(table), bool)
+        if selected is not None:
+            chosen = (table["day"].values == np.datetime64(pd.Timestamp(selected).normalize(),
+                                                          "ns"))
+        x, y = table["weekday"].values.astype(float), -table["week"].values.astype(float)
+        days = pd.DatetimeIndex(table["day"])
+        text = [f"{a} of {b} departures feasible" + (f", {u} unknown" if u else "")
+                for a, b, u in zip(ok, n, unknown, strict=True)]
+        cells = pd.DataFrame({
+            "x0": x, "y0": y - 1.0, "x1": x + 1.0, "y1": y,
+            "colour": pd.Series(CALENDAR_COLOURS)[kind].values,
+            "edge": np.where(chosen, "#000000", "#ffffff"),
+            "edge_width": np.where(chosen, 3.0, 1.0), "date": days.strftime("%a %d %b %Y"),
+            "text": text}).sort_values("edge_width", kind="stable")
+        weeks = int(table["week"].max()) + 1
+        first = days.min() - pd.Timedelta(days=days.min().weekday())
+        ticks = [(-w - 0.5, (first + pd.Timedelta(weeks=w)).strftime("%d %b"))
+                 for w in range(weeks)]
+    rects = hv.Rectangles(cells, kdims=list(columns[:4]), vdims=list(columns[4:])).opts(
+        color="colour", line_color="edge", line_width="edge_width", tools=["hover"],
+        hover_tooltips=[("", "@date"), ("", "@text")],
+        title="Feasible departures per day",
+        xlabel="", ylabel="Week of", xticks=[(i + 0.5, d) for i, d in enumerate(_WEEKDAYS)],
+        yticks=ticks, xaxis="top", xlim=(0, 7), ylim=(-weeks, 0),
+        height=110 + CALENDAR_ROW_PX * weeks, responsive=True, toolbar=None)
+    if evaluated is None:
+        labels = pd.DataFrame({"x": [], "y": [], "count": []})
+    else:
+        labels = pd.DataFrame({"x": x + 0.5, "y": y - 0.5,
+                               "count": [f"{a}/{b}" for a, b in zip(ok, n, strict=True)]})
+    counts = hv.Labels(labels, kdims=["x", "y"], vdims=["count"]).opts(
+        text_font_size="8pt", text_color="#222222")
+    return rects * counts
+
+
+def calendar_departure(evaluated, x: float, y: float):
+    """The departure a click at (x, y) on :func:`window_calendar` selects: the first feasible
+    one of that day, else its first; None outside the days."""
+    if evaluated is None or not (0 <= x < 7 and y < 0):
+        return None
+    table = _calendar_days(evaluated)
+    hit = table[(table["weekday"] == int(np.floor(x))) & (table["week"] == int(np.floor(-y)))]
+    if hit.empty:
+        return None
+    dep = evaluated["departure"].values
+    on_day = dep.astype("datetime64[D]") == np.datetime64(hit["day"].iloc[0], "D")
+    feasible = on_day & evaluated["feasible"].values.astype(bool)
+    return dep[np.nonzero(feasible if feasible.any() else on_day)[0][0]]
 
 
 # --------------------------------------------------------------------------------------------
@@ -652,8 +827,9 @@ def alternative_routes(alternatives) -> hv.Path:
     paths = []
     for i, pts in enumerate(alternatives or []):
         a = _points(pts)
-        paths.append({"lon": a[:, 0], "lat": a[:, 1], "route": f"alternative {i + 1}"})
-    return hv.Path(paths, kdims=[_LON, _LAT], vdims=["route"]).opts(
+        paths.append({"lon": a[:, 0], "lat": a[:, 1], "route": f"alternative {i + 1}",
+                      "info": f"Alternative route {i + 1}"})
+    return hv.Path(paths, kdims=[_LON, _LAT], vdims=["route", "info"]).opts(
         color="#1a1a1a", line_dash="dashed", line_width=2.5, alpha=0.8, **_MAP_OPTS)
 
 

@@ -71,7 +71,16 @@ _Selection = hv.streams.Stream.define("Selection", trip=None, position=None, fai
 
 class MapView(pn.viewable.Viewer):
     """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
-    waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time."""
+    waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time;
+    the depth's colour bar below it, the MSI's at its right, the leg speeds' colours in a
+    line under it, and one hover tool that names what is under the pointer in words."""
+
+    compact = param.Boolean(default=False, doc=(
+        "A narrow map (a phone): its frame fits a 390 px screen"))
+
+    #: Frame width of the map [px]: a desktop's, and a phone's (390 px less the page's
+    #: margins, the latitude axis and the MSI colour bar; the toolbar above the map).
+    FRAME_WIDTH, COMPACT_FRAME_WIDTH = 520, 210
 
     def __init__(self, state: PlanState, *, picker=None, **params):
         super().__init__(**params)
@@ -82,6 +91,10 @@ class MapView(pn.viewable.Viewer):
         self._picker = picker
         self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
                                        css_classes=["owm-map"])
+        sc = state.scenario
+        self._legend = pn.pane.HTML(pn.bind(self._speed_legend, sc.param.route_out,
+                                            sc.param.route_back),
+                                    css_classes=["owm-map-legend"], margin=(0, 10))
         # one watcher: a new selection sets these together, and the map is updated once
         state.param.watch(self._on_selection, ["trip", "cursor_time", "failure_point"])
         state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry",
@@ -122,7 +135,7 @@ class MapView(pn.viewable.Viewer):
         xlim, ylim = (float(lon.min()), float(lon.max())), (float(lat.min()), float(lat.max()))
         # Equal distances on both axes at the mean latitude, as fixed frame sizes: HoloViews'
         # data_aspect would search the figure's tools on every update.
-        width = 520
+        width = self.COMPACT_FRAME_WIDTH if self.compact else self.FRAME_WIDTH
         height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
                      / np.cos(np.deg2rad(np.mean(ylim))))
         layers = base * alternatives * legs * selection * places * self._points
@@ -132,10 +145,11 @@ class MapView(pn.viewable.Viewer):
         return layers.opts(
             # the axes are the bathymetry's, fixed: no ranges from the layers on each update
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
-            apply_ranges=False,
+            apply_ranges=False, toolbar="above" if self.compact else "right",
             active_tools=["point_draw"],
             title=(f"Route and trip, {depth}" if depth else "Route and selected trip")
             + (f" (click the new plan's {self._picker.pick})" if picking else
+               " (drag the white points)" if self.compact else
                " (drag the white waypoints; a click adds one)" if not depth else
                " (drag the waypoints; a click adds one)"), show_legend=False)
 
@@ -157,6 +171,17 @@ class MapView(pn.viewable.Viewer):
     @staticmethod
     def _legs(route_out, route_back):
         return plots.route_legs(route_out, back=route_back)
+
+    @staticmethod
+    def _speed_legend(route_out, route_back):
+        """The leg speeds of the route and their colours on the map, in one line."""
+        speeds = sorted({float(p[2]) for pts in (route_out[:-1], (route_back or [])[:-1])
+                         for p in pts})
+        swatches = " ".join(
+            f"<span style='color:{c}'>▬</span>&nbsp;{v:g}&nbsp;kn"
+            for v, c in zip(speeds, plots.leg_colours(speeds), strict=True))
+        return (f"<small>Route colours, by leg speed: {swatches}. Track: its MSI (bar at the "
+                "right); sea: its depth (bar below).</small>")
 
     @staticmethod
     def _selected_layers(trip, position, failure):
@@ -184,7 +209,7 @@ class MapView(pn.viewable.Viewer):
             self._pane.object = self._overlay()
 
     def __panel__(self):
-        return self._pane
+        return pn.Column(self._pane, self._legend, margin=0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -193,7 +218,14 @@ class MapView(pn.viewable.Viewer):
 class WindowsView(pn.viewable.Viewer):
     """The seed's Figure 10: bow heave at the site, max MSI out, max MSI back, per day and
     departure hour, green within the limits, red above, night shaded; click a cell to select
-    that departure."""
+    that departure. Only the hours at which trips depart are columns. A plan of more than
+    :data:`CALENDAR_AFTER_DAYS` days (a season's hindcast) is drawn as a calendar instead: a
+    cell per day, weeks as rows, coloured by the share of its departures that are feasible;
+    a click selects the day's first feasible trip."""
+
+    #: Longer plans are drawn as a calendar: beyond two weeks, three blocks of day rows no
+    #: longer fit a screen at a readable row height.
+    CALENDAR_AFTER_DAYS = 14
 
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
@@ -201,28 +233,53 @@ class WindowsView(pn.viewable.Viewer):
         st = state
         self._drawn_shape = self._shape()
         self._drawn_grid = st.grid is not None
+        self._legend = pn.pane.Markdown(self._legend_text(), sizing_mode="stretch_width",
+                                        css_classes=["owm-grid-legend"])
         self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
                                        sizing_mode="stretch_width", css_classes=["owm-grid"])
-        st.param.watch(self._on_change, ["grid", "verdict"])
+        st.param.watch(self._on_change, ["grid", "verdict", "evaluated"])
         summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
+        # a season has a line per day: they scroll in a box of a few lines
         days = pn.pane.Markdown(pn.bind(lambda *_: st.go_no_go(), st.param.evaluated),
-                                css_classes=["owm-days"], sizing_mode="stretch_width")
-        legend = pn.pane.Markdown(
-            f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
-            f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
-            f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker at "
-            "night at the site. Click a cell to select the trip departing then.",
-            sizing_mode="stretch_width")
-        self._layout = pn.Column(days, summary, legend, self._pane, css_classes=["owm-windows"],
-                                 sizing_mode="stretch_width")
+                                css_classes=["owm-days"], sizing_mode="stretch_width",
+                                styles={"max-height": "11em", "overflow-y": "auto"})
+        self._layout = pn.Column(days, summary, self._legend, self._pane,
+                                 css_classes=["owm-windows"], sizing_mode="stretch_width")
+
+    def _hours(self):
+        sc = self.state.scenario
+        return sorted(float(h) for h in sc.departure_hours)
 
     def _shape(self):
-        """Days and departure hours: they fix the plot's size and axes when it is drawn."""
+        """Days, the departure hours shown and the form (grid or calendar): they fix the
+        plot's size and axes when it is drawn."""
         grid, sc = self.state.grid, self.state.scenario
         if grid is not None:
-            return grid.sizes["date"], tuple(int(h) for h in grid["hour"].values)
-        return (sc.end - sc.start).days + 1, tuple(int(h) for h in sc.window_hours())
+            days = grid.sizes["date"]
+            hours = plots.departure_columns(grid, self._hours())["hour"].values
+        else:
+            days = (sc.end - sc.start).days + 1
+            hours = [h for h in sc.window_hours() if h in self._hours()] or sc.window_hours()
+        form = "calendar" if days > self.CALENDAR_AFTER_DAYS else "grid"
+        return days, tuple(int(h) for h in hours), form
+
+    def _legend_text(self):
+        hours = self._drawn_shape[1]
+        span = f"{hours[0]:02d}:00–{hours[-1]:02d}:00" if hours else ""
+        if self._drawn_shape[2] == "calendar":
+            c = plots.CALENDAR_COLOURS
+            return (f"<span style='color:{c['all']}'>■</span> every departure feasible "
+                    f"<span style='color:{c['most']}'>■</span> more than half "
+                    f"<span style='color:{c['some']}'>■</span> some "
+                    f"<span style='color:{c['none']}'>■</span> none "
+                    f"<span style='color:{c['no data']}'>■</span> no data; each day counts its "
+                    f"departures {span} UTC. Click a day to select its first feasible trip.")
+        return (f"<span style='color:{plots.GRID_COLOURS['ok']}'>■</span> within the limit "
+                f"<span style='color:{plots.GRID_COLOURS['exceeded']}'>■</span> above it "
+                f"<span style='color:{plots.GRID_COLOURS['no data']}'>■</span> no data; darker "
+                f"at night at the site. Columns: the departure hours {span} UTC (trips depart "
+                "at no other hour). Click a cell to select the trip departing then.")
 
     def _selected(self):
         grid, verdict = self.state.grid, self.state.verdict
@@ -233,8 +290,18 @@ class WindowsView(pn.viewable.Viewer):
                 return day, dep.hour
         return None
 
+    def _shown(self):
+        """What the plot shows: the grid (or, as a calendar, the judged trips) and the
+        selected cell (or departure)."""
+        st = self.state
+        if self._drawn_shape[2] == "calendar":
+            verdict = st.verdict
+            return st.evaluated, (np.datetime64(pd.Timestamp(verdict["departure"]), "ns")
+                                  if verdict else None)
+        return st.grid, self._selected()
+
     def _plot(self):
-        self._sent = (self.state.grid, self._selected())  # what the plot shows
+        self._sent = self._shown()  # what the plot shows
         self._cells = hv.streams.Pipe(data=self._sent)
         content = hv.DynamicMap(self._content, streams=[self._cells])
         # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
@@ -248,7 +315,10 @@ class WindowsView(pn.viewable.Viewer):
         return (content * hit).opts(show_legend=False, active_tools=["pan"])
 
     def _content(self, data):
-        grid, selected = data
+        shown, selected = data
+        if self._drawn_shape[2] == "calendar":
+            return plots.window_calendar(shown, selected=selected)
+        grid = plots.departure_columns(shown, self._hours())
         height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
         return (plots.window_cells(grid, selected=selected, height=height)
                 * plots.window_titles(grid))
@@ -259,9 +329,10 @@ class WindowsView(pn.viewable.Viewer):
             # size and axes are fixed when first drawn; the first results (or none any more)
             # get a new plot too, drawn as a page opened with results is
             self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
+            self._legend.object = self._legend_text()
             self._pane.object = self._plot()
             return
-        shown = (grid, self._selected())
+        shown = self._shown()
         if self._sent[0] is shown[0] and self._sent[1] == shown[1]:
             return  # a new verdict of the same cell on the same grid (a trip input changed)
         self._sent = shown
@@ -273,9 +344,15 @@ class WindowsView(pn.viewable.Viewer):
     def _on_tap(self, x=None, y=None):
         if x is None or y is None:
             return
-        cell = plots.grid_cell(self.state.grid, x, y)
+        st = self.state
+        if self._drawn_shape[2] == "calendar":
+            departure = plots.calendar_departure(st.evaluated, x, y)
+            if departure is not None:
+                st.select_departure(departure)
+            return
+        cell = plots.grid_cell(plots.departure_columns(st.grid, self._hours()), x, y)
         if cell is not None:
-            self.state.select_cell(*cell)
+            st.select_cell(*cell)
 
     def __panel__(self):
         return self._layout
