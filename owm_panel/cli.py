@@ -72,7 +72,7 @@ def _check_memory(args, sc, *, chunk_days=None, keep_steps=True, long_runs=True)
 def _cmd_run(args):
     import contextlib
 
-    from . import runs, windows
+    from . import local_time, runs, windows
     from .scenario import Scenario, load_inputs, run, stage_only
 
     sc = Scenario.from_toml(args.scenario)
@@ -102,6 +102,7 @@ def _cmd_run(args):
     print(f"{sc.title}: {res.trips.sizes['trip']} trips, engine {sc.engine}, "
           f"{elapsed:.1f} s")
     print(table.to_string())
+    print(local_time.zone_note(sc))
     if path is not None:
         print(f"results written to {path}")
     # unknown trips and clamped states are judged apart: say so (docs/missing_data.md)

@@ -352,6 +352,27 @@ def test_the_go_no_go_of_each_day_counts_its_feasible_departures(state):
             assert f"go {dep[mine & ok][0]:%H:%M}" in line  # the first go departure
 
 
+def test_local_time_is_shown_beside_utc_in_the_day_lines_and_the_trip_title(state):
+    """Issue 23: the site's local time (Esbjerg's port: Denmark, CET in November) beside each
+    UTC time of the day lines and of the trip title, converted here with pandas."""
+    from owm_panel.app.views import TripView
+
+    def local(t):
+        return pd.Timestamp(t).tz_localize("UTC").tz_convert("Europe/Copenhagen")
+
+    dep = pd.Timestamp(state.verdict["departure"])
+    assert (f"Trip departing {dep:%a %d %b %Y %H:%M} UTC ({local(dep):%H:%M} CET) — "
+            in TripView._title(state.verdict))
+    trips = state.last_run.trips
+    ok = expected_feasible(trips, out=25.0, bow=0.6, back=50.0)
+    days = pd.DatetimeIndex(trips["departure"].values)
+    for line, day in zip(state.go_no_go().split("  \n"), days.normalize().unique(),
+                         strict=True):
+        go = days[(days.normalize() == day) & ok]
+        if go.size:
+            assert f"go {go[0]:%H:%M}" in line and f"UTC ({local(go[0]):%H:%M}" in line
+
+
 def test_every_failing_criterion_is_listed_with_its_margin(state):
     """Issue 23: a trip that breaks more than one limit names each, with its margin, in the
     verdict and the "why" (recomputed here from the trips' own steps)."""

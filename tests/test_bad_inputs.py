@@ -293,6 +293,10 @@ CASES = [
                                                      "max_time_at_sea_hours = 7.0"),
          S + r"'schedule.operation_hours' = 6 h makes a trip of 8.\d\d h \(sail-out 1.\d\d h "
              r"\+ work \+ sail-in 1.\d\d h\), longer than schedule.max_time_at_sea_hours = 7 h$"),
+    Case("time-zone-unknown", edited('end = "2018-11-19"',
+                                     'end = "2018-11-19"\ntime_zone = "Europe/Copenhagn"'),
+         S + r"'schedule.time_zone' = 'Europe/Copenhagn'; expected an IANA time-zone name, "
+             r"e.g. 'Europe/Copenhagen' or 'UTC'$"),
     Case("date-invalid", edited('end = "2018-11-19"', 'end = "2018-11-31"'),
          S + r"'schedule.end' = '2018-11-31'; expected a date YYYY-MM-DD$"),
     Case("metocean-file-missing", edited(f'metocean = ["{MET}"]', 'metocean = ["nowhere.nc"]'),

@@ -37,6 +37,7 @@ from .. import windows
 from ..errors import OwmError
 from . import plots
 from .state import MAX_UPLOAD_BYTES, PlanState
+from .state.words import local_time_label
 from .study_views import AdaptationView, RouteChoiceView, ValidationView
 
 __all__ = ["AdaptationView", "ComparisonView", "Controls", "ExportView", "MapView",
@@ -319,7 +320,8 @@ class TripView(pn.viewable.Viewer):
         failing = "; ".join(verdict.get("failing") or []) or verdict["failure"]
         outcome = ("unknown (no data)" if verdict["unknown"] else "feasible"
                    if verdict["feasible"] else f"not feasible: {failing}")
-        return (f"### Trip departing {_when(verdict['departure'])} UTC — {outcome}\n"
+        return (f"### Trip departing {_when(verdict['departure'])} UTC"
+                f"{local_time_label(verdict['departure'], verdict.get('time_zone'))} — {outcome}\n"
                 "Sail-out (cyan), operation at the turbine (yellow), sail-in (pink); limits "
                 "dashed red; the first failure a dotted red line.")
 

@@ -20,6 +20,7 @@ import tomli_w
 
 from .. import files, windows
 from ..errors import OwmError, ScenarioError
+from ..local_time import zone_info
 from ..response import BOW_STATISTICS
 from ..route import Route
 from ..trips import SpeedRule
@@ -56,6 +57,7 @@ FIELDS = {
     "schedule.operation_hours": ("operation_hours", "h"),
     "schedule.max_time_at_sea_hours": ("max_time_at_sea_hours", "h"),
     "schedule.time_step_s": ("time_step_s", "s"),
+    "schedule.time_zone": ("time_zone", "IANA time-zone name"),
     "criteria.msi_sail_out": ("msi_sail_out_limit", "%"),
     "criteria.msi_sail_in": ("msi_sail_in_limit", "%"),
     "criteria.rung_spacing": ("rung_spacing", "m"),
@@ -117,6 +119,9 @@ class Scenario(param.Parameterized):
                                          doc="Longest allowed trip [h]")
     # coarser than 5 min misses the motions of a trip's legs (docs/input_checks.md)
     time_step_s = param.Number(default=60.0, bounds=(1.0, MAX_TIME_STEP_S), doc="Time step [s]")
+    time_zone = param.String(default=None, allow_None=True, doc=(
+        "The site's time zone (IANA name), shown beside UTC; None: the port's zone "
+        "(owm_panel.local_time). Display only: every time stays UTC"))
     msi_sail_out_limit = param.Number(default=25.0, bounds=(0.0, 100.0), inclusive_bounds=(
         False, True), doc="Sail-out MSI limit [%]")
     msi_sail_in_limit = param.Number(default=50.0, bounds=(0.0, 100.0), inclusive_bounds=(
@@ -323,6 +328,12 @@ class Scenario(param.Parameterized):
             self.speed_rule()
         except OwmError as exc:
             fail("adaptation", f"is invalid: {exc}")
+        if self.time_zone is not None:
+            try:
+                zone_info(self.time_zone)
+            except ValueError:
+                fail("schedule.time_zone", f"= {self.time_zone!r}; expected an IANA time-zone "
+                                           "name, e.g. 'Europe/Copenhagen' or 'UTC'")
 
     # --- derived inputs -----------------------------------------------------------------
     def path(self, p) -> Path:
@@ -366,7 +377,7 @@ class Scenario(param.Parameterized):
     #: the plan around the states. Every other field is part of :meth:`physics_key`.
     PLAN_FIELDS = ("title", "route_out", "route_back", "route_alternatives", "back_speed_kn",
                    "landings", "start", "end", "departure_hours", "working_hours",
-                   "operation_hours", "max_time_at_sea_hours", "time_step_s",
+                   "operation_hours", "max_time_at_sea_hours", "time_step_s", "time_zone",
                    "msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing", "rungs",
                    "require_sail_in", "adapt_target", "adapt_limit", "adapt_floor_kn",
                    "adapt_levels", "adapt_phases", "farm_layout", "farm_sites", "farm_speed_kn")

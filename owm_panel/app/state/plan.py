@@ -37,7 +37,7 @@ from .data import (
 )
 from .shared import prefetch_work_durations, state_memo, wait_for_warm_up
 from .tables import departures_table, live_grid
-from .words import day_lines, failing_criteria, too_long_at_sea
+from .words import day_lines, failing_criteria, site_zone, too_long_at_sea
 
 #: Scenario parameters judged from stored maxima (no physics).
 CRITERIA_PARAMETERS = ("msi_sail_out_limit", "msi_sail_in_limit", "rung_spacing", "rungs",
@@ -590,6 +590,7 @@ class PlanState(param.Parameterized):
             "require_sail_in": bool(a["require_sail_in"]),
             "why": self._why(ev, comparison, i),
             "failing": failing_criteria(ev, i),
+            "time_zone": site_zone(self.scenario),  # local time beside UTC (display only)
         }
         values["verdict"] = verdict
         point = (verdict["failure_lon"], verdict["failure_lat"]) if verdict["failure"] else None
@@ -746,7 +747,8 @@ class PlanState(param.Parameterized):
         if self.evaluated is None:
             return ""
         return "  \n".join(f"**{line.split(':', 1)[0]}**:{line.split(':', 1)[1]}"
-                           for line in day_lines(self.evaluated))
+                           for line in day_lines(self.evaluated,
+                                                 zone=site_zone(self.scenario)))
 
     # --- export ------------------------------------------------------------------------------
     def results(self) -> Results:

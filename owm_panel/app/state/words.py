@@ -5,6 +5,7 @@ it and over the results), from the scenario itself, not from the TOML-keyed mess
 from __future__ import annotations
 
 from ...errors import OwmError
+from ...local_time import local_clock, local_span, time_zone
 from ...scenario import Scenario
 
 
@@ -36,15 +37,33 @@ def too_long_at_sea(scenario: Scenario, *, routes=None, cause: str = "work") -> 
             f"{sail_out:.1f} h + {work:g} h work + sail-in {sail_in:.1f} h)")
 
 
-def day_lines(evaluated) -> list[str]:
+def site_zone(scenario: Scenario) -> str:
+    """The site's time zone (IANA name): the scenario's ``schedule.time_zone``, else the
+    port's (:func:`owm_panel.local_time.time_zone`)."""
+    return time_zone(scenario)[0]
+
+
+def local_time_label(ts, tz: str | None) -> str:
+    """The local time beside a UTC time, e.g. " (07:00 CET)"; empty without a zone or in
+    UTC itself."""
+    if not tz or tz == "UTC":
+        return ""
+    return f" ({local_clock(ts, tz)})"
+
+
+def day_lines(evaluated, *, zone: str | None = None) -> list[str]:
     """Per day of departure, the go/no-go in one line, e.g. "Mon 19 Nov: go 06:00–10:00, 5 of
     7 departures" (runs of consecutive feasible departures as ranges; "no-go" when none is
-    feasible; unknown departures counted apart, never feasible).
+    feasible; unknown departures counted apart, never feasible). With ``zone``, the times are
+    marked UTC and the site's local times follow, e.g. "go 06:00–10:00 UTC (07:00–11:00
+    CET)"; the days are UTC days.
 
     Parameters
     ----------
     evaluated : xarray.Dataset
         Judged trips (``departure``, ``feasible``, ``unknown`` per trip), one member.
+    zone : str, optional
+        The site's time zone (IANA name, :func:`site_zone`); None: UTC only, unmarked.
     """
     import numpy as np
     import pandas as pd
@@ -56,7 +75,7 @@ def day_lines(evaluated) -> list[str]:
     for day in departure.normalize().unique():
         at = np.nonzero(departure.normalize() == day)[0]
         ok = feasible[at]
-        runs, start = [], None
+        runs, local, start = [], [], None
         for k, flag in enumerate([*ok, False]):  # runs of consecutive feasible departures
             if flag and start is None:
                 start = k
@@ -64,10 +83,14 @@ def day_lines(evaluated) -> list[str]:
                 first, last = departure[at[start]], departure[at[k - 1]]
                 runs.append(f"{first:%H:%M}" if start == k - 1 else
                             f"{first:%H:%M}–{last:%H:%M}")
+                if zone is not None:
+                    local.append(local_span(first, last, zone))
                 start = None
         n_unknown = int(unknown[at].sum())
         tail = f", {n_unknown} unknown" if n_unknown else ""
-        verdict = f"go {', '.join(runs)}" if runs else "no-go"
+        beside = f" UTC ({', '.join(local)})" if local and zone != "UTC" else (
+            " UTC" if local else "")
+        verdict = f"go {', '.join(runs)}{beside}" if runs else "no-go"
         lines.append(f"{day:%a %d %b}: {verdict}, {int(ok.sum())} of {at.size} departures"
                      f"{tail}")
     return lines
