@@ -33,9 +33,9 @@ import pandas as pd
 import panel as pn
 import param
 
-from .. import windows
 from ..errors import OwmError
 from . import plots
+from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
 from .state.words import local_time_label
 from .study_views import AdaptationView, RouteChoiceView, ValidationView
@@ -626,6 +626,24 @@ class StaleNotice(pn.viewable.Viewer):
         return self._pane
 
 
+#: In the click: a tab for the report (named, so that the report knows to print itself).
+_OPEN_REPORT_JS = """
+const tab = window.open('', 'owm-report');
+if (tab) {
+  tab.document.title = 'owm_panel report';
+  tab.document.body.textContent = 'Preparing the report…';
+}
+window.owmReportTab = tab;
+"""
+#: When the report arrives: written into the tab opened by the click.
+_WRITE_REPORT_JS = """
+const text = cb_obj.value, tab = window.owmReportTab;
+if (!text || !tab || tab.closed) { return; }
+tab.document.open(); tab.document.write(text); tab.document.close();
+window.owmReportTab = null;
+"""
+
+
 class ExportView(pn.viewable.Viewer):
     """Downloads: departures table (CSV), window grid (CSV), results (NetCDF), HTML report."""
 
@@ -646,7 +664,32 @@ class ExportView(pn.viewable.Viewer):
             button("Results (NetCDF)", state.results_netcdf, "_results.nc", "owm-netcdf"),
             button("One-page report (HTML)", lambda: build_report(state).encode("utf-8"),
                    "_report.html", "owm-report"),
+            *self._print_button(),
             title="Export", sizing_mode="stretch_width")
+
+    def _print_button(self):
+        """"Print / PDF": the report in a new tab, which opens the browser's print dialog
+        once its plots are drawn. The tab is opened in the click itself (a tab opened later,
+        when the report arrives, would be a pop-up the browser blocks); the report then
+        reaches it through a hidden text box."""
+        self._report_text = pn.widgets.TextAreaInput(value="", max_length=2**31 - 1,
+                                                     visible=False,
+                                                     css_classes=["owm-print-report"])
+        self._report_text.jscallback(value=_WRITE_REPORT_JS)
+        press = pn.widgets.Button(name="Print / PDF", button_type="default",
+                                  css_classes=["owm-print"], sizing_mode="stretch_width")
+        press.js_on_click(code=_OPEN_REPORT_JS)
+        press.on_click(self._on_print)
+        return press, self._report_text
+
+    def _on_print(self, event):
+        try:
+            text = build_report(self.state)
+        except OwmError as exc:
+            self.state.error = str(exc)
+            text = f"<p>No report: {html.escape(str(exc))}.</p>"
+        self._report_text.value = ""  # the same report again is still a change
+        self._report_text.value = text
 
     def _guard(self, fn):
         def callback():
@@ -660,62 +703,3 @@ class ExportView(pn.viewable.Viewer):
 
     def __panel__(self):
         return self._layout
-
-
-def build_report(state: PlanState) -> str:
-    """A one-page HTML report of the plan that opens offline (Bokeh JS inlined).
-
-    The page holds the inputs, the daily table, the three window grids, the selected trip's
-    time series with its "why" sentence and the comparison with Hs thresholds.
-    """
-    from bokeh.embed import file_html
-    from bokeh.layouts import column
-    from bokeh.models import Div
-    from bokeh.resources import INLINE
-
-    res = state.results()
-    sc, trips = res.scenario, res.trips
-    table = windows.daily_table(trips)
-    i = min(state.selected_trip, trips.sizes["trip"] - 1)
-    out, back = sc.routes()
-    crit = sc.criteria()
-    intro = (
-        f"<h1>{html.escape(sc.title)}</h1>"
-        f"<p>{html.escape(state.summary())}.</p>"
-        "<table border='1' cellpadding='4' style='border-collapse:collapse'>"
-        f"<tr><th>Period</th><td>{sc.start} – {sc.end}, departures "
-        f"{', '.join(f'{h:g}' for h in sorted(sc.departure_hours))} h UTC</td></tr>"
-        f"<tr><th>Route</th><td>{out.length / 1000:.1f} km out in "
-        f"{out.duration / 3600:.2f} h, {back.length / 1000:.1f} km back in "
-        f"{back.duration / 3600:.2f} h; work {sc.operation_hours:g} h</td></tr>"
-        f"<tr><th>Criteria</th><td>MSI ≤ {crit.msi_sail_out_limit:g} % out, ≤ "
-        f"{crit.msi_sail_in_limit:g} % back{'' if crit.require_sail_in else ' (not required)'}"
-        f"; bow heave ≤ {crit.bow_heave_limit:.2f} m ({crit.rungs} rungs × "
-        f"{crit.rung_spacing:.2f} m spacing)</td></tr>"
-        f"<tr><th>Engine</th><td>{sc.engine}, MSI measure {sc.msi_measure} at the "
-        f"{sc.msi_point}, γ = {sc.gamma:g}, step {sc.time_step_s:g} s</td></tr></table>"
-        "<h2>Feasible departures per day</h2>" + table.to_html(border=1)
-        + f"<h2>Selected trip: {_when(trips['departure'].values[i])} UTC</h2><p>"
-        + html.escape(windows.explain(trips, i)) + "</p>")
-    figures = [hv.render(plots.window_grid_plot(res.grid).opts(responsive=False, width=900))
-               ] if res.grid is not None else []
-    trip = trips.isel(trip=i)
-    panels = plots.trip_panels(trip)
-    for k, marks in enumerate(plots.trip_marks(trip, state.verdict)):
-        panels[k] = (panels[k] * marks).opts(**plots.trip_panel_options(k))
-    figures += [hv.render(p.opts(responsive=False, width=900)) for p in panels]
-    cmp = state.comparison
-    if cmp.get("calibration") is not None:
-        figures.append(hv.render(plots.comparison_bars(cmp["calibration"]).opts(
-            responsive=False, width=900)))
-    if cmp.get("monthly") is not None:
-        figures.append(hv.render(plots.monthly_bars(cmp["monthly"]).opts(responsive=False,
-                                                                         width=900)))
-    note = Div(text="<p><small>owm_panel report; times UTC. Synthetic sample data are labelled "
-                    "as such in their files.</small></p>", width=900)
-    page = column(Div(text=intro, width=900), *figures, note)
-    text = file_html(page, resources=INLINE, title=f"owm_panel report: {sc.title}")
-    # Everything is inlined: drop any stylesheet or script the page would fetch (a CDN link, or
-    # a script of the app's static route that a file opened offline cannot reach).
-    text = re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", text)
-    return re.sub(r"<script[^>]+src=\"[^\"]*\"[^>]*>\s*</script>", "", text)
