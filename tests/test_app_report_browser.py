@@ -110,7 +110,7 @@ def test_print_button_opens_the_report_for_the_print_dialog(browser, server):
     opened = open_page(browser, server, timeout=TIMEOUT)
     page, context = opened["page"], opened["context"]
     context.add_init_script(PRINT_STUB)
-    shown = page.locator(".owm-trip-title h3").inner_text()
+    shown = page.locator(".owm-trip-title h3", has_text="Trip departing").text_content().strip()
     with context.expect_page(timeout=TIMEOUT) as popup:
         page.locator(".owm-print button").click()
     tab = popup.value
@@ -118,9 +118,10 @@ def test_print_button_opens_the_report_for_the_print_dialog(browser, server):
     tab.locator(".owm-report-trip").wait_for()
     tab.wait_for_function(DRAWN)
     tab.wait_for_function("() => window.owmPrinted === 1")
-    assert tab.locator(".owm-report-trip").inner_text() == shown
+    assert tab.locator(".owm-report-trip").text_content().strip() == shown
     data = tab.pdf(prefer_css_page_size=True, print_background=True)
     assert_one_a4_page(data, shown)
+    assert " UTC (" in shown and "CET)" in shown  # the local time beside UTC
     tab.screenshot(path=str(ARTIFACTS / "report_tab.png"), full_page=True)
     assert opened["blocked"] == [] and opened["errors"] == []
     context.close()

@@ -88,7 +88,10 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # The template's design from the start: components drawn with its stylesheets are not
     # sent new ones on their first update (which re-rendered the sidebar once after a page
     # opened, and lost a table edit made then).
-    pn.extension("tabulator", notifications=False, design="bootstrap")
+    # global_loading_spinner: Panel's spinner over the page from its first paint until the
+    # document is drawn (the blank second before the results show)
+    pn.extension("tabulator", notifications=False, design="bootstrap",
+                 global_loading_spinner=True)
     state = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     _SESSION_STATES.add(state)
     # One render per change: hold the document's events, and freeze its model graph so that
@@ -128,6 +131,7 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
                    flex_wrap="wrap", sizing_mode="stretch_width"),
         trip_slot, sizing_mode="stretch_width")
     # dynamic: only the visible tab is in the page, so every update touches fewer models
+    page.main.append(_first_results_pending(state))
     page.main.append(StaleNotice(state))
     page.main.append(pn.Tabs(("Plan", plan), ("Comparison with Hs thresholds",
                                                ComparisonView(state)),
@@ -156,6 +160,20 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     page.app_state = state
     page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation}
     return page
+
+
+def _first_results_pending(state: PlanState) -> pn.Row:
+    """A spinner where the results will show, until the page's first results arrive (a plan
+    that no session has run yet); gone with them, or with an error that says why none came."""
+    def waiting(evaluated, error):
+        return evaluated is None and not error
+
+    args = (state.param.evaluated, state.param.error)
+    return pn.Row(pn.indicators.LoadingSpinner(value=pn.bind(waiting, *args), size=28,
+                                               color="primary", name=""),
+                  pn.pane.Markdown("Simulating the plan: the first results appear here."),
+                  visible=pn.bind(waiting, *args), css_classes=["owm-loading"],
+                  sizing_mode="stretch_width")
 
 
 #: The plan state of every session not yet freed (a weak set: it holds none of them).

@@ -149,7 +149,8 @@ def build_report(state: PlanState) -> str:
     head = re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", head)
     return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             f"<title>owm_panel report: {html.escape(sc.title)}</title>"
-            f"<style>{PRINT_CSS}</style>{head}</head><body>{body}{script}</body></html>")
+            f"<style>{PRINT_CSS}</style>{head}</head><body>{body}{script}{_PRINT_WHEN_DRAWN}"
+            "</body></html>")
 
 
 def _when(value) -> str:

@@ -1,0 +1,95 @@
+"""Issue 23: a loading indicator from the page's first paint until its first results, in real
+headless Chromium, offline; and the spinner where the results will show while a plan no
+session has run yet is simulated."""
+
+import pytest
+from app_fixtures import (  # noqa: F401  (fixtures)
+    ARTIFACTS,
+    BOKEH_JS,
+    browser_type_launch_args,
+    panel_state_reset,
+    start_server,
+    watch_offline,
+)
+
+TIMEOUT = 90_000  # [ms]
+#: At the first paint (DOMContentLoaded, before BokehJS has drawn anything): whether Panel's
+#: page-wide spinner is shown and whether any Bokeh document exists yet; and when the spinner
+#: went (a class change of the body).
+WATCH_JS = r"""
+window.owmLoading = {atStart: null, drawnAtStart: null, goneAt: null};
+document.addEventListener('DOMContentLoaded', () => {
+  const body = document.body;
+  const spinner = getComputedStyle(body, '::before');
+  window.owmLoading.atStart = body.classList.contains('pn-loading')
+      && spinner.content !== 'none' && spinner.display !== 'none';
+  window.owmLoading.drawnAtStart = !!(window.Bokeh && Bokeh.documents
+                                      && Bokeh.documents.length);
+  new MutationObserver(() => {
+    if (!body.classList.contains('pn-loading') && window.owmLoading.goneAt === null) {
+      window.owmLoading.goneAt = performance.now();
+    }
+  }).observe(body, {attributes: true, attributeFilter: ['class']});
+});
+"""
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    srv = start_server(tmp_path_factory.mktemp("loading"))
+    yield srv
+    srv.stop()
+
+
+@pytest.mark.browser
+def test_a_loading_indicator_shows_until_the_first_results(browser, server):
+    """Right after ``goto`` the page shows Panel's loading spinner and has drawn no plot; once
+    the window grid has its data the spinner is gone (no element of it left visible)."""
+    context = browser.new_context(viewport={"width": 1600, "height": 1100})
+    blocked = watch_offline(context)
+    context.add_init_script(WATCH_JS)
+    page = context.new_page()
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.set_default_timeout(TIMEOUT)
+    page.goto(server.url, wait_until="domcontentloaded")
+    page.wait_for_function("() => window.owmLoading.atStart !== null")
+    start = page.evaluate("() => window.owmLoading")
+    assert start["atStart"] is True, start
+    assert start["drawnAtStart"] is False, start
+    page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+    page.evaluate(BOKEH_JS)
+    page.wait_for_function("() => owm.grid() && owm.grid().data.colour.length > 0")
+    page.wait_for_function("() => !document.body.classList.contains('pn-loading')")
+    assert page.evaluate("() => window.owmLoading.goneAt") is not None
+    assert page.locator(".owm-loading").count() == 0 or not page.locator(
+        ".owm-loading").first.is_visible()
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "app_loaded.png"))
+    assert blocked == [], blocked
+    assert errors == []
+    context.close()
+
+
+def test_the_first_results_pending_spinner_follows_the_results():
+    """Outside a server (no warm-up, no automatic run) the page opens without results: the
+    spinner row where they will show is visible and spinning; with the results it is gone,
+    and an error (no results coming) hides it too."""
+    import asyncio
+    import concurrent.futures
+
+    import panel as pn
+
+    from owm_panel.app.main import create_app
+
+    page = create_app()
+    state = page.app_state
+    row = next(o for o in pn.Column(*page.main).select(pn.Row)
+               if "owm-loading" in o.css_classes)
+    spinner = next(iter(row.select(pn.indicators.LoadingSpinner)))
+    assert state.evaluated is None and row.visible and spinner.value
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        assert pool.submit(asyncio.run, state.run()).result(), state.error
+    assert state.evaluated is not None and not row.visible and not spinner.value
+    state.param.update(evaluated=None, error="no results: the plan failed")
+    assert not row.visible
