@@ -217,7 +217,7 @@ def _cmd_windows(args):
     from . import windows
     from .scenario import load_results
 
-    _, grid = load_results(args.results)
+    trips, grid = load_results(args.results)
     if grid is None:
         raise OwmError(f"results file '{args.results}' has no window grid (group 'windows')")
     # farms and fleets: one site's (or vessel's) grid, or the farm-wide grid
@@ -234,7 +234,23 @@ def _cmd_windows(args):
         raise OwmError(f"results file '{args.results}' holds a fleet; expected --vessel NAME "
                        f"(one of {', '.join(str(v) for v in grid['vessel'].values)})")
     print(windows.format_farm_grid(grid) if "site" in grid.dims else windows.format_grid(grid))
+    note = _zone_note_of(trips.attrs.get("scenario"))
+    if note:
+        print(note)
     return 0
+
+
+def _zone_note_of(text) -> str | None:
+    """The local-time line of a results file's scenario (None if the file has none)."""
+    import tomllib
+
+    from .local_time import zone_note
+    from .scenario import Scenario
+
+    try:
+        return zone_note(Scenario.from_dict(tomllib.loads(str(text))))
+    except (OwmError, tomllib.TOMLDecodeError):
+        return None
 
 
 def _check_number(option, value, lo, hi, expected):

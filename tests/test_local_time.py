@@ -113,3 +113,12 @@ def test_the_run_command_says_times_are_utc_and_names_the_local_zone(capsys):
                              "first and the last day")
     assert cli.main(["run", str(FORECAST), "--quiet"]) == 0
     assert zone_note(sc) in capsys.readouterr().out.splitlines()
+
+
+def test_the_windows_command_names_the_local_zone_of_the_results(tmp_path, capsys):
+    sc = Scenario.from_toml(FORECAST)
+    out = tmp_path / "res.nc"
+    assert cli.main(["run", str(FORECAST), "--quiet", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert cli.main(["windows", str(out)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == zone_note(sc)
