@@ -641,6 +641,7 @@ const text = cb_obj.value, tab = window.owmReportTab;
 if (!text || !tab || tab.closed) { return; }
 tab.document.open(); tab.document.write(text); tab.document.close();
 window.owmReportTab = null;
+cb_obj.value = '';  // written: neither the page nor the server keeps the report
 """
 
 
