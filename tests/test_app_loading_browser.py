@@ -6,6 +6,7 @@ import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     BOKEH_JS,
+    PROJECT,
     browser_type_launch_args,
     panel_state_reset,
     start_server,
@@ -71,10 +72,10 @@ def test_a_loading_indicator_shows_until_the_first_results(browser, server):
     context.close()
 
 
-def test_the_first_results_pending_spinner_follows_the_results():
-    """Outside a server (no warm-up, no automatic run) the page opens without results: the
-    spinner row where they will show is visible and spinning; with the results it is gone,
-    and an error (no results coming) hides it too."""
+def test_the_first_results_pending_spinner_follows_the_results(tmp_path):
+    """Outside a server (no warm-up, no automatic run) a plan no session has run opens
+    without results: the spinner row where they will show is visible and spinning; with the
+    results it is gone, and an error (no results coming) hides it too."""
     import asyncio
     import concurrent.futures
 
@@ -82,7 +83,14 @@ def test_the_first_results_pending_spinner_follows_the_results():
 
     from owm_panel.app.main import create_app
 
-    page = create_app()
+    samples = PROJECT / "sample_data"
+    text = (samples / "horns_rev3_forecast.toml").read_text(encoding="utf-8")
+    for name in ("horns_rev3_forecast.nc", "horns_rev3_bathymetry.nc", "demo_ctv.nc"):
+        text = text.replace(f'"{name}"', f'"{(samples / name).as_posix()}"')
+    # a job length of its own: no run of this process has this plan in the shared cache
+    (tmp_path / "plan.toml").write_text(text.replace("operation_hours = 6.0",
+                                                     "operation_hours = 5.75"))
+    page = create_app(tmp_path / "plan.toml", data_dir=tmp_path)
     state = page.app_state
     row = next(o for o in pn.Column(*page.main).select(pn.Row)
                if "owm-loading" in o.css_classes)
