@@ -383,10 +383,10 @@ def test_html_report_opens_offline(offline_page, app, tmp_path):
     before = len(app["blocked"])
     report.goto(f"file://{path}")
     report.wait_for_function("() => window.Bokeh !== undefined && Bokeh.documents.length > 0")
-    report.get_by_text("Feasible departures per day").wait_for()
-    report.get_by_text("Selected trip:").wait_for()
-    figures = report.evaluate("() => Bokeh.documents[0].roots()[0].children.length")
-    assert figures >= 8  # intro, window grid, five trip panels, comparison, note
+    report.get_by_text("Go / no-go per day").wait_for()
+    report.locator(".owm-report-trip", has_text="Trip departing").wait_for()
+    figures = report.evaluate("() => Bokeh.documents[0].roots().length")
+    assert figures >= 5  # window grid, bow heave and MSI of the trip, Figures 11 and 12
     report.screenshot(path=str(ARTIFACTS / "app_report.png"), full_page=True)
     report.close()
     assert app["blocked"][before:] == []
