@@ -5,8 +5,9 @@ the site's local time beside UTC), the window grid (the seed's Figure 10) and th
 (its title, its "why" and its bow-heave and MSI panels). It is laid out for A4 portrait
 (``@page { size: A4 }``, a 190 mm column); on screen the Hs comparison follows, and is left out
 of the print (``@media print``), as is the page's own Print button. The plots are Bokeh static
-embeds with BokehJS inlined from ``bokeh.resources.INLINE`` (no CDN, no script from the app's
-server): they draw in a browser from the file alone and print as drawn.
+embeds, ``bokeh.embed.file_html`` with ``bokeh.resources.INLINE`` and a page template of its
+own (only the BokehJS the figures need, inlined; no CDN, no script from the app's server):
+they draw in a browser from the file alone and print as drawn.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from . import plots
 from .state import PlanState
 from .state.words import day_lines, local_time_label
 
-__all__ = ["PRINT_CSS", "build_report"]
+__all__ = ["PAGE_WIDTH_PX", "PRINTED_DAYS", "PRINT_CSS", "build_report"]
 
 #: Width of the printed column [CSS px]: 190 mm (A4's 210 mm less 10 mm margins) at 96 px/in.
 PAGE_WIDTH_PX = 718
@@ -78,7 +79,7 @@ def build_report(state: PlanState) -> str:
 
     Raises :class:`~owm_panel.errors.ScenarioError` before the first results.
     """
-    from bokeh.embed import components
+    from bokeh.embed import file_html
     from bokeh.resources import INLINE
 
     res = state.results()
@@ -125,32 +126,50 @@ def build_report(state: PlanState) -> str:
     if cmp.get("monthly") is not None:
         figures["figure12"] = plots.monthly_bars(cmp["monthly"]).opts(
             responsive=False, width=PAGE_WIDTH_PX)
-    script, divs = components({k: hv.render(v) for k, v in figures.items()})
+    rendered = {}
+    for key, element in figures.items():
+        rendered[key] = hv.render(element)
+        rendered[key].name = key  # the page template embeds each root by its name
 
     def figure(key):
-        return f"<div class='owm-figure'>{divs[key]}</div>" if key in divs else ""
+        return [("html", "<div class='owm-figure'>"), ("root", key), ("html", "</div>")] if (
+            key in rendered) else []
 
-    screen_only = (f"<div class='owm-screen-only'><h2>Comparison with Hs thresholds</h2>"
-                   f"{figure('figure11')}{figure('figure12')}</div>"
-                   if "figure11" in divs or "figure12" in divs else "")
-    body = (
-        "<button class='owm-print-button' onclick='window.print()'>Print / PDF</button>"
-        f"<h1>{html.escape(sc.title)}</h1><p>{html.escape(state.summary())}.</p>{inputs}"
-        f"<h2>Go / no-go per day</h2>{_day_table(trips, zone)}"
-        f"<h2>Weather windows</h2>{figure('grid')}"
-        f"<h2 class='owm-report-trip'>{html.escape(trip_title)}</h2>"
-        f"<p>{html.escape(state.why())}</p>{figure('trip0')}{figure('trip1')}"
-        "<p class='owm-note'>owm_panel report; times UTC, the site's local time beside them. "
-        "Synthetic sample data are labelled as such in their files.</p>"
-        f"{screen_only}")
-    # Everything is inlined: drop any script or stylesheet the page would fetch (one of the
-    # app's static route, which a file opened offline cannot reach).
-    head = re.sub(r"<script[^>]+src=\"[^\"]*\"[^>]*>\s*</script>", "", INLINE.render())
-    head = re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", head)
-    return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-            f"<title>owm_panel report: {html.escape(sc.title)}</title>"
-            f"<style>{PRINT_CSS}</style>{head}</head><body>{body}{script}{_PRINT_WHEN_DRAWN}"
-            "</body></html>")
+    screen_only = ([("html", "<div class='owm-screen-only'><h2>Comparison with Hs "
+                             "thresholds</h2>"), *figure("figure11"), *figure("figure12"),
+                    ("html", "</div>")] if {"figure11", "figure12"} & set(rendered) else [])
+    parts = [
+        ("html", "<button class='owm-print-button' onclick='window.print()'>Print / PDF</button>"
+                 f"<h1>{html.escape(sc.title)}</h1><p>{html.escape(state.summary())}.</p>"
+                 f"{inputs}<h2>Go / no-go per day</h2>{_day_table(trips, zone)}"
+                 "<h2>Weather windows</h2>"), *figure("grid"),
+        ("html", f"<h2 class='owm-report-trip'>{html.escape(trip_title)}</h2>"
+                 f"<p>{html.escape(state.why())}</p>"), *figure("trip0"), *figure("trip1"),
+        ("html", "<p class='owm-note'>owm_panel report; times UTC, the site's local time "
+                 "beside them. Synthetic sample data are labelled as such in their files.</p>"),
+        *screen_only]
+    # file_html bundles only the BokehJS the figures need, inlined (INLINE): no CDN
+    text = file_html(list(rendered.values()), resources=INLINE,
+                     title=f"owm_panel report: {sc.title}", template=_PAGE,
+                     template_variables={"parts": parts, "print_css": PRINT_CSS,
+                                         "print_when_drawn": _PRINT_WHEN_DRAWN})
+    # Everything is inlined: drop any script or stylesheet the page would fetch (a CDN link,
+    # or one of the app's static route, which a file opened offline cannot reach).
+    text = re.sub(r"<script[^>]+src=\"[^\"]*\"[^>]*>\s*</script>", "", text)
+    return re.sub(r"<link[^>]+href=\"[^\"]*\"[^>]*>", "", text)
+
+
+#: The page around the figures (Bokeh's file template extended; ``parts`` are HTML text or
+#: the name of a figure to embed, in page order).
+_PAGE = """
+{% block postamble %}<style>{{ print_css }}</style>{% endblock %}
+{% block contents %}
+{% for kind, value in parts %}
+{% if kind == "html" %}{{ value }}{% else %}{{ embed(roots[value]) }}{% endif %}
+{% endfor %}
+{% endblock %}
+{% block inner_body %}{{ super() }}{{ print_when_drawn }}{% endblock %}
+"""
 
 
 def _when(value) -> str:
