@@ -72,7 +72,7 @@ def _check_memory(args, sc, *, chunk_days=None, keep_steps=True, long_runs=True)
 def _cmd_run(args):
     import contextlib
 
-    from . import runs, windows
+    from . import local_time, runs, windows
     from .scenario import Scenario, load_inputs, run, stage_only
 
     sc = Scenario.from_toml(args.scenario)
@@ -102,6 +102,7 @@ def _cmd_run(args):
     print(f"{sc.title}: {res.trips.sizes['trip']} trips, engine {sc.engine}, "
           f"{elapsed:.1f} s")
     print(table.to_string())
+    print(local_time.zone_note(sc))
     if path is not None:
         print(f"results written to {path}")
     # unknown trips and clamped states are judged apart: say so (docs/missing_data.md)
@@ -223,7 +224,7 @@ def _cmd_windows(args):
     from . import windows
     from .scenario import load_results
 
-    _, grid = load_results(args.results)
+    trips, grid = load_results(args.results)
     if grid is None:
         raise OwmError(f"results file '{args.results}' has no window grid (group 'windows')")
     # farms and fleets: one site's (or vessel's) grid, or the farm-wide grid
@@ -240,7 +241,23 @@ def _cmd_windows(args):
         raise OwmError(f"results file '{args.results}' holds a fleet; expected --vessel NAME "
                        f"(one of {', '.join(str(v) for v in grid['vessel'].values)})")
     print(windows.format_farm_grid(grid) if "site" in grid.dims else windows.format_grid(grid))
+    note = _zone_note_of(trips.attrs.get("scenario"))
+    if note:
+        print(note)
     return 0
+
+
+def _zone_note_of(text) -> str | None:
+    """The local-time line of a results file's scenario (None if the file has none)."""
+    import tomllib
+
+    from .local_time import zone_note
+    from .scenario import Scenario
+
+    try:
+        return zone_note(Scenario.from_dict(tomllib.loads(str(text))))
+    except (OwmError, tomllib.TOMLDecodeError):
+        return None
 
 
 def _check_number(option, value, lo, hi, expected):

@@ -38,7 +38,7 @@ from .data import (
 from .new_plan import assumed_words
 from .shared import prefetch_work_durations, state_memo, wait_for_warm_up
 from .tables import departures_table, live_grid
-from .words import day_lines, failing_criteria, too_long_at_sea
+from .words import day_lines, failing_criteria, site_zone, too_long_at_sea
 
 #: The constant depth taken when the bathymetry chooser is set to none (as the new plan). [m]
 DEFAULT_DEPTH_M = 20.0
@@ -620,6 +620,7 @@ class PlanState(param.Parameterized):
             "require_sail_in": bool(a["require_sail_in"]),
             "why": self._why(ev, comparison, i),
             "failing": failing_criteria(ev, i),
+            "time_zone": site_zone(self.scenario),  # local time beside UTC (display only)
         }
         values["verdict"] = verdict
         point = (verdict["failure_lon"], verdict["failure_lat"]) if verdict["failure"] else None
@@ -779,7 +780,8 @@ class PlanState(param.Parameterized):
         if self.evaluated is None:
             return ""
         return "  \n".join(f"**{line.split(':', 1)[0]}**:{line.split(':', 1)[1]}"
-                           for line in day_lines(self.evaluated))
+                           for line in day_lines(self.evaluated,
+                                                 zone=site_zone(self.scenario)))
 
     # --- export ------------------------------------------------------------------------------
     def results(self) -> Results:
