@@ -15,9 +15,11 @@ import datetime as dt
 from functools import lru_cache
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
+import numpy as np
 import pandas as pd
 
-__all__ = ["local_clock", "local_span", "time_zone", "zone_at", "zone_info", "zone_note"]
+__all__ = ["local_clock", "local_clocks", "local_span", "time_zone", "zone_at", "zone_info",
+           "zone_note"]
 
 
 def zone_info(name: str) -> ZoneInfo:
@@ -66,6 +68,16 @@ def local_clock(ts, zone: str, *, day: bool = False) -> str:
     the tz database has none."""
     t = _local(ts, zone)
     return f"{t:%a %d %b }" * day + f"{t:%H:%M} {_abbreviation(t)}"
+
+
+def local_clocks(times, zone: str) -> np.ndarray:
+    """:func:`local_clock` of many UTC instants at once (e.g. a window grid's cells): an array
+    of "07:00 CET" strings."""
+    local = pd.DatetimeIndex(times).tz_localize("UTC").tz_convert(zone_info(zone))
+    names = np.asarray(local.strftime("%Z"), dtype=object)
+    for name in {n for n in names if not n or n[0] in "+-"}:  # no abbreviation: the offset
+        names[names == name] = _offset(local[np.flatnonzero(names == name)[0]])
+    return np.char.add(np.asarray(local.strftime("%H:%M "), dtype=str), names.astype(str))
 
 
 def local_span(first, last, zone: str) -> str:

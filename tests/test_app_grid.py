@@ -120,3 +120,18 @@ def test_the_calendar_follows_a_limit_change(hindcast):
         assert int(feasible.sum()) < before
     finally:
         hindcast.scenario.msi_sail_out_limit = limit
+
+
+def test_the_printed_report_shows_the_windows_as_the_page_does(forecast, hindcast):
+    """The one-page report prints the form the page shows: the forecast's grid at its
+    departure hours (not the working day's 06–20), the season's calendar of weeks (182 day
+    rows would be a pixel each on paper)."""
+    from owm_panel.app.report import windows_figure
+
+    figure = hv.render(windows_figure(forecast))
+    cells = [r.data_source.data for r in figure.renderers if "colour" in r.data_source.data]
+    assert {round(x0 + 0.5) for x0 in cells[0]["x0"]} == {6, 7, 8, 9, 10, 11, 12}
+    days = pd.DatetimeIndex(hindcast.evaluated["departure"].values).normalize().unique()
+    figure = hv.render(windows_figure(hindcast))
+    cells = [r.data_source.data for r in figure.renderers if "colour" in r.data_source.data]
+    assert len(cells[0]["colour"]) == len(days)  # one cell a day

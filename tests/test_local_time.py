@@ -49,6 +49,38 @@ def test_summer_time_ends_on_the_last_sunday_of_october_in_copenhagen():
     assert local_time_label(before, "UTC") == "" and local_time_label(before, None) == ""
 
 
+def test_the_window_grid_hover_gives_each_departures_local_time_across_the_change():
+    """The grid's cells name their departure in UTC and in the site's time, an hour apart on
+    either side of the end of summer time (the offsets computed here with pandas)."""
+    import holoviews as hv
+
+    from owm_panel.app import plots
+
+    BLOCKS = ("bow_heave_site", "msi_max_out", "msi_max_in")
+    change = last_sunday_of_october(2018)
+    dates = np.array([change - dt.timedelta(days=1), change + dt.timedelta(days=1)],
+                     dtype="datetime64[ns]")
+    hours = np.array([6.0, 7.0])
+    values = np.full((2, 2), 0.3)
+    grid = xr.Dataset(
+        {name: (("date", "hour"), values) for name in BLOCKS}
+        | {f"ok_{name}": (("date", "hour"), np.ones((2, 2), bool)) for name in BLOCKS}
+        | {"daylight": (("date", "hour"), np.ones((2, 2), bool))},
+        coords={"date": dates, "hour": hours},
+        attrs={"bow_heave_limit": 0.6, "msi_sail_out_limit": 25.0, "msi_sail_in_limit": 25.0})
+    figure = hv.render(plots.window_cells(grid, zone=ZONE))
+    data = next(r.data_source.data for r in figure.renderers if "hour" in r.data_source.data)
+    shown = set(zip(data["date"], data["hour"], strict=True))
+    for day in dates:
+        for h in hours:
+            utc = pd.Timestamp(day) + pd.Timedelta(hours=h)
+            local = expected_local(str(utc))
+            label = (f"{int(h):02d}:00 UTC ({local:%H:%M} "
+                     f"{'CEST' if local.utcoffset() == dt.timedelta(hours=2) else 'CET'})")
+            assert (f"{pd.Timestamp(day):%a %d %b}", label) in shown, (label, shown)
+    assert "08:00 CEST" in str(shown) and "07:00 CET" in str(shown)
+
+
 def judged(departures, feasible):
     dep = np.array(departures, dtype="datetime64[ns]")
     return xr.Dataset({"departure": ("trip", dep), "feasible": ("trip", np.array(feasible)),

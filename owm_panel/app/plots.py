@@ -25,6 +25,7 @@ import pandas as pd
 from bokeh.models import HoverTool
 
 from ..constants import KNOT
+from ..local_time import local_clocks
 from ..nomenclature import label
 
 __all__ = [
@@ -258,7 +259,7 @@ def _night(colour: str) -> str:
     return "#" + "".join(f"{int(c * 0.65):02x}" for c in rgb)
 
 
-def _block_cells(grid, name, offset, selected) -> pd.DataFrame:
+def _block_cells(grid, name, offset, selected, local) -> pd.DataFrame:
     values = grid[name].values
     ok = grid[f"ok_{name}"].values.astype(bool)
     day = grid["daylight"].values.astype(bool).ravel()
@@ -282,7 +283,8 @@ def _block_cells(grid, name, offset, selected) -> pd.DataFrame:
         "edge": np.where(chosen, "#000000", "#ffffff"), "edge_width": np.where(chosen, 3.0, 0.5),
         "block": f"{title} ≤ {limit:.{decimals}f} {unit}",
         "value": np.round(values.ravel(), 3), "date": dates[ii].strftime("%a %d %b"),
-        "hour": [f"{h:02d}:00" for h in hours[jj]],
+        "hour": np.char.add(np.char.add(np.char.zfill(hours[jj].astype(int).astype(str), 2),
+                                        ":00 UTC"), local),
         "status": np.where(day, status, np.char.add(status.astype(str), ", night"))})
 
 
@@ -290,17 +292,24 @@ _CELL_COLUMNS = ("x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "block"
                  "date", "hour", "status")
 
 
-def _cell_frame(grid, *, selected=None) -> pd.DataFrame:
+def _cell_frame(grid, *, selected=None, zone=None) -> pd.DataFrame:
     """The cells of :func:`window_cells` as a table (one row per block, day and hour)."""
     if grid is None:
         return pd.DataFrame({c: [] for c in _CELL_COLUMNS})
     n = grid.sizes["date"]
-    cells = pd.concat([_block_cells(grid, name, (2 - b) * (n + 1), selected)
+    # the departure's local time beside UTC in the hover, e.g. "07:00 UTC (08:00 CET)"
+    if zone and zone != "UTC":
+        hours = (grid["hour"].values.astype(float) * 3.6e12).astype("timedelta64[ns]")
+        when = grid["date"].values.astype("datetime64[ns]")[:, None] + hours[None, :]
+        local = np.char.add(np.char.add(" (", local_clocks(when.ravel(), zone)), ")")
+    else:
+        local = np.full(n * grid.sizes["hour"], "")
+    cells = pd.concat([_block_cells(grid, name, (2 - b) * (n + 1), selected, local)
                        for b, name in enumerate(_GRID_BLOCKS)], ignore_index=True)
     return cells.sort_values("edge_width", kind="stable")  # the outline drawn last
 
 
-def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
+def window_cells(grid, *, selected=None, height=None, zone=None) -> hv.Rectangles:
     """The seed's Figure 10 as one element: three blocks of days (rows) × departure hours
     (columns) — bow heave at the site, max MSI Port → Site, max MSI Site → Port — each cell
     green within its limit, red above it, grey without data, darker at night.
@@ -313,6 +322,9 @@ def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
         Cell outlined in every block (the selected departure).
     height : int, optional
         Plot height [px]; by default it grows with the number of days.
+    zone : str, optional
+        The site's time zone (IANA name): the hover gives each departure's local time beside
+        UTC.
 
     Returns
     -------
@@ -326,7 +338,7 @@ def window_cells(grid, *, selected=None, height=None) -> hv.Rectangles:
     day ``i`` of it spans y ∈ [offset + n − i − 1, offset + n − i] and hour ``h`` spans
     x ∈ [h − 0.5, h + 0.5]: :func:`grid_cell` inverts this for a click.
     """
-    cells = _cell_frame(grid, selected=selected)
+    cells = _cell_frame(grid, selected=selected, zone=zone)
     if grid is None:
         n, ticks = 1, [(0.5, "")]
     else:
@@ -363,9 +375,10 @@ def window_titles(grid) -> hv.Labels:
         text_font_style="bold")
 
 
-def window_grid_plot(grid, *, selected=None, height=None) -> hv.Overlay:
+def window_grid_plot(grid, *, selected=None, height=None, zone=None) -> hv.Overlay:
     """:func:`window_cells` with :func:`window_titles` (a static Figure 10, e.g. a report)."""
-    return (window_cells(grid, selected=selected, height=height) * window_titles(grid)).opts(
+    return (window_cells(grid, selected=selected, height=height, zone=zone)
+            * window_titles(grid)).opts(
         framewise=True, show_legend=False)
 
 
@@ -418,6 +431,9 @@ CALENDAR_COLOURS = {"all": "#2ca25f", "most": "#a1d99b", "some": "#fdae6b", "non
 _WEEKDAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
 #: Height of a calendar row (a week) [px]: a label of 11 px with room around it.
 CALENDAR_ROW_PX = 24
+#: Longer plans are drawn as a calendar: beyond two weeks, three blocks of day rows no longer
+#: fit a screen (or a printed page) at a readable row height.
+CALENDAR_AFTER_DAYS = 14
 
 
 def _calendar_days(evaluated) -> pd.DataFrame:

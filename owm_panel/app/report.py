@@ -20,7 +20,7 @@ import holoviews as hv
 from ..local_time import time_zone
 from . import plots
 from .state import PlanState
-from .state.words import day_lines, local_time_label
+from .state.words import day_lines, local_time_label, site_zone
 
 __all__ = ["PAGE_WIDTH_PX", "PRINTED_DAYS", "PRINT_CSS", "build_report"]
 
@@ -63,6 +63,18 @@ if (window.name === 'owm-report') {
   else { window.addEventListener('load', wait); }
 }
 </script>"""
+
+
+def windows_figure(state):
+    """The plan's weather windows in the form the page shows them: the grid at the departure
+    hours, or the calendar of a plan longer than
+    :data:`~owm_panel.app.plots.CALENDAR_AFTER_DAYS` days (182 day rows do not print)."""
+    grid = state.results().grid
+    if grid.sizes["date"] > plots.CALENDAR_AFTER_DAYS:
+        return plots.window_calendar(state.evaluated)
+    hours = sorted(float(h) for h in state.scenario.departure_hours)
+    return plots.window_grid_plot(plots.departure_columns(grid, hours), height=330,
+                                  zone=site_zone(state.scenario))
 
 
 def _day_table(evaluated, zone: str) -> str:
@@ -112,8 +124,8 @@ def build_report(state: PlanState) -> str:
 
     figures = {}
     if res.grid is not None:
-        figures["grid"] = plots.window_grid_plot(res.grid, height=330).opts(
-            responsive=False, width=PAGE_WIDTH_PX, toolbar=None)
+        figures["grid"] = windows_figure(state).opts(responsive=False, width=PAGE_WIDTH_PX,
+                                                     toolbar=None)
     trip = trips.isel(trip=i)
     for k, (panel, marks) in enumerate(zip(plots.trip_panels(trip)[:2],
                                            plots.trip_marks(trip, state.verdict), strict=True)):

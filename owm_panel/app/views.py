@@ -38,7 +38,7 @@ from . import plots
 from .new_plan_view import NewPlanView, picked_markers
 from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
-from .state.words import local_time_label
+from .state.words import local_time_label, site_zone
 from .study_views import AdaptationView, RouteChoiceView, ValidationView
 
 __all__ = ["AdaptationView", "ComparisonView", "Controls", "ExportView", "MapView",
@@ -220,13 +220,11 @@ class WindowsView(pn.viewable.Viewer):
     """The seed's Figure 10: bow heave at the site, max MSI out, max MSI back, per day and
     departure hour, green within the limits, red above, night shaded; click a cell to select
     that departure. Only the hours at which trips depart are columns. A plan of more than
-    :data:`CALENDAR_AFTER_DAYS` days (a season's hindcast) is drawn as a calendar instead: a
-    cell per day, weeks as rows, coloured by the share of its departures that are feasible;
-    a click selects the day's first feasible trip."""
+    :data:`~owm_panel.app.plots.CALENDAR_AFTER_DAYS` days (a season's hindcast) is drawn as a
+    calendar instead: a cell per day, weeks as rows, coloured by the share of its departures
+    that are feasible; a click selects the day's first feasible trip."""
 
-    #: Longer plans are drawn as a calendar: beyond two weeks, three blocks of day rows no
-    #: longer fit a screen at a readable row height.
-    CALENDAR_AFTER_DAYS = 14
+    CALENDAR_AFTER_DAYS = plots.CALENDAR_AFTER_DAYS
 
     def __init__(self, state: PlanState, **params):
         super().__init__(**params)
@@ -321,7 +319,8 @@ class WindowsView(pn.viewable.Viewer):
             return plots.window_calendar(shown, selected=selected)
         grid = plots.departure_columns(shown, self._hours())
         height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
-        return (plots.window_cells(grid, selected=selected, height=height)
+        return (plots.window_cells(grid, selected=selected, height=height,
+                                   zone=site_zone(self.state.scenario))
                 * plots.window_titles(grid))
 
     def _on_change(self, *events):
