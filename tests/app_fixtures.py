@@ -282,12 +282,17 @@ def open_page(browser, server, *, viewport=(1600, 1100), timeout=90_000, **conte
 
 
 @contextlib.contextmanager
-def served_page(tmp_path_factory, browser, name: str, *, timeout=90_000,
-                viewport=(1600, 1100)):
-    """A server of its own (data in a temporary folder ``name``) and one page of it
-    (:func:`open_page`), for a module's tests; both closed at the end."""
-    server = start_server(tmp_path_factory.mktemp(name))
-    opened = open_page(browser, server, timeout=timeout, viewport=viewport)
+def served_page(tmp_path_factory, browser, name: str, *, args=(), server_timeout=90.0,
+                timeout=90_000, viewport=(1600, 1100), **context):
+    """A server of its own (``owm-panel serve`` with ``args``, its log in a temporary folder
+    ``name``) and one page of it (:func:`open_page`), for a module's tests; both closed at the
+    end. ``server_timeout`` [s]: until the server listens; ``timeout`` [ms]: the page's."""
+    server = start_server(tmp_path_factory.mktemp(name), args=args, timeout=server_timeout)
+    try:
+        opened = open_page(browser, server, timeout=timeout, viewport=viewport, **context)
+    except BaseException:
+        server.stop()
+        raise
     try:
         yield {**opened, "server": server}
     finally:
@@ -296,10 +301,17 @@ def served_page(tmp_path_factory, browser, name: str, *, timeout=90_000,
 
 
 @contextlib.contextmanager
-def stays_offline(opened):
+def stays_offline(opened, *, no_traceback=False):
     """The page of :func:`open_page` while a test uses it: the test fails if the page asked
-    for anything off the machine meanwhile, or raised a JavaScript error."""
+    for anything off the machine meanwhile, or raised a JavaScript error; with
+    ``no_traceback``, also if the server (``opened["server"]``) logged a traceback meanwhile
+    (an error nobody saw)."""
     before = len(opened["blocked"])
+    log = opened["server"].log if no_traceback else None
+    start = len(log.read_text(encoding="utf-8")) if log else 0
     yield opened["page"]
     assert opened["blocked"][before:] == [], "the page asked for resources off the machine"
     assert opened["errors"] == []
+    if log:
+        logged = log.read_text(encoding="utf-8")[start:]
+        assert "Traceback" not in logged, logged

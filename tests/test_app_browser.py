@@ -17,13 +17,13 @@ import pandas as pd
 import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
-    BOKEH_JS,
     browser_type_launch_args,
     expected_summary,
+    open_page,
     panel_state_reset,
     phase_max,
     start_server,
-    watch_offline,
+    stays_offline,
 )
 
 from owm_panel import compare, windows
@@ -54,40 +54,29 @@ def app(tmp_path_factory, browser):
     t_command = time.perf_counter()
     server = start_server(tmp_path_factory.mktemp("browser"))
     t_listening = time.perf_counter()
-    context = browser.new_context(viewport={"width": 1600, "height": 1100},
-                                  accept_downloads=True)
-    blocked = watch_offline(context)
-    page = context.new_page()
-    errors = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.set_default_timeout(TIMEOUT)
-    page.goto(server.url)
-    page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+    opened = open_page(browser, server, timeout=TIMEOUT, accept_downloads=True)
     t_results = time.perf_counter()
-    page.evaluate(BOKEH_JS)
+    page = opened["page"]
     # the trip plot joins the page once it is shown (main.create_app): its first panel drawn
     page.wait_for_function("() => owm.source(d => 'bow_heave' in d) !== undefined",
                            polling="raf")
     # from the command to the forecast's results in the page (the browser already running),
     # and to the trip plot below them
-    opened = (t_listening - t_command, t_results - t_command, time.perf_counter() - t_command)
+    timings = (t_listening - t_command, t_results - t_command, time.perf_counter() - t_command)
     ARTIFACTS.mkdir(exist_ok=True)
     (ARTIFACTS / "app_latency.txt").write_text("", encoding="utf-8")
     try:
-        yield {"page": page, "blocked": blocked, "errors": errors, "server": server,
-               "timings": {"opened": opened}}
+        yield {**opened, "server": server, "timings": {"opened": timings}}
     finally:
-        context.close()
+        opened["context"].close()
         server.stop()
 
 
 @pytest.fixture
 def offline_page(app):
     """The module's page; the test fails if it requested anything off the machine."""
-    before = len(app["blocked"])
-    yield app["page"]
-    assert app["blocked"][before:] == [], "the page asked for resources off the machine"
-    assert app["errors"] == []
+    with stays_offline(app) as page:
+        yield page
 
 
 def report(line: str) -> None:

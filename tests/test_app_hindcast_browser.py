@@ -12,9 +12,8 @@ import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     browser_type_launch_args,
-    open_page,
     panel_state_reset,
-    start_server,
+    served_page,
 )
 
 from owm_panel.app.state import SAMPLE_DIR
@@ -28,12 +27,10 @@ CELLS = "owm.source(d => 'colour' in d && 'x0' in d && 'y1' in d)"
 
 @pytest.fixture(scope="module")
 def page(tmp_path_factory, browser):
-    server = start_server(tmp_path_factory.mktemp("hindcast"),
-                          args=[str(SAMPLE_DIR / "horns_rev3_hindcast.toml")], timeout=180.0)
-    opened = open_page(browser, server, viewport=(1600, 1100), timeout=TIMEOUT)
-    yield opened
-    opened["context"].close()
-    server.stop()
+    with served_page(tmp_path_factory, browser, "hindcast",
+                     args=[str(SAMPLE_DIR / "horns_rev3_hindcast.toml")], server_timeout=180.0,
+                     timeout=TIMEOUT) as opened:
+        yield opened
 
 
 def test_the_hindcast_reads_with_rows_of_a_readable_height(page):

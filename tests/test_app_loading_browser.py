@@ -101,3 +101,44 @@ def test_the_first_results_pending_spinner_follows_the_results(tmp_path):
     assert state.evaluated is not None and not row.visible and not spinner.value
     state.param.update(evaluated=None, error="no results: the plan failed")
     assert not row.visible
+
+
+@pytest.mark.browser
+def test_a_page_that_connects_late_is_drawn_offline(browser, tmp_path, monkeypatch):
+    """A slow machine: the page's BokehJS arrives after the server has discarded the page's
+    session as unused (lifetime 1 s here, 15 s by default), so the page connects to a session
+    Bokeh makes anew, for which Panel renders no page. Its components still take their
+    stylesheets from this server: nothing is asked off the machine (15 requests to Panel's
+    CDN before), and the results are drawn."""
+    from owm_panel.app.main import ENV_MEMORY_REPORT
+
+    monkeypatch.setenv(ENV_MEMORY_REPORT, "1")  # a line when a session is discarded
+    srv = start_server(tmp_path, args=["--check-unused-sessions", "500",
+                                       "--unused-session-lifetime", "1000"])
+    context = browser.new_context(viewport={"width": 1600, "height": 1100})
+    try:
+        blocked = watch_offline(context)
+        delayed = []
+
+        def late(route):
+            if not delayed:  # the first BokehJS file, past the session's lifetime
+                delayed.append(route.request.url)
+                page.wait_for_timeout(4_000)
+            route.continue_()
+
+        context.route("**/static/js/bokeh.min.js*", late)
+        page = context.new_page()
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.set_default_timeout(TIMEOUT)
+        page.goto(srv.url)
+        page.locator(".owm-summary p", has_text="departures feasible").wait_for()
+        page.wait_for_timeout(1_000)  # stylesheets of the last updates
+        assert delayed, "BokehJS was not delayed"
+        # the page's first session was discarded before the page connected
+        assert "owm_panel memory:" in srv.log.read_text(encoding="utf-8")
+        assert blocked == [], blocked
+        assert errors == []
+    finally:
+        context.close()
+        srv.stop()

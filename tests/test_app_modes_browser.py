@@ -12,9 +12,9 @@ import pytest
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     browser_type_launch_args,
-    open_page,
     panel_state_reset,
-    start_server,
+    served_page,
+    stays_offline,
 )
 
 from owm_panel import windows
@@ -29,26 +29,23 @@ MEMBERS = 20
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, browser):
-    server = start_server(tmp_path_factory.mktemp("modes"))
-    opened = open_page(browser, server, timeout=TIMEOUT)
-    try:
-        yield {**opened, "server": server}
-    finally:
-        opened["context"].close()
-        server.stop()
+    with served_page(tmp_path_factory, browser, "modes", timeout=TIMEOUT) as opened:
+        yield opened
 
 
 @pytest.fixture
 def offline_page(app):
     """The module's page; the test fails if it requested anything off the machine, if the
     page raised, or if the server logged a traceback meanwhile (an error nobody saw)."""
-    log = app["server"].log
-    before, start = len(app["blocked"]), len(log.read_text(encoding="utf-8"))
-    yield app["page"]
-    assert app["blocked"][before:] == [], "the page asked for resources off the machine"
-    assert app["errors"] == []
-    logged = log.read_text(encoding="utf-8")[start:]
-    assert "Traceback" not in logged, logged
+    with stays_offline(app, no_traceback=True) as page:
+        yield page
+
+
+def choose_scenario(page, ending):
+    """Choose the scenario whose chooser label ends with ``ending`` (its file name)."""
+    chooser = page.locator(".owm-scenario select")
+    label = next(t for t in chooser.locator("option").all_inner_texts() if t.endswith(ending))
+    chooser.select_option(label=label)
 
 
 def field(page, label):
@@ -216,10 +213,7 @@ def test_the_data_card_follows_the_scenario_switch(offline_page):
     sc = Scenario.from_toml(DEFAULT_SCENARIO.with_name("horns_rev3_hindcast.toml"))
     want = [sc.path(p).name for p in sc.metocean]
     before = status(page)
-    chooser = page.locator(".owm-scenario select")
-    label = next(t for t in chooser.locator("option").all_inner_texts()
-                 if t.endswith("horns_rev3_hindcast.toml"))
-    chooser.select_option(label=label)
+    choose_scenario(page, "horns_rev3_hindcast.toml")
     wait_run(page, before)
     metocean = page.locator(".bk-input-group", has_text="Metocean data").locator("select")
     shown = metocean.first.evaluate("s => [...s.selectedOptions].map(o => o.textContent)")

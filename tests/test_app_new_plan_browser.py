@@ -15,13 +15,12 @@ import test_app_modes_browser as modes
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
     browser_type_launch_args,
-    open_page,
     panel_state_reset,
     phase_max,
-    start_server,
+    served_page,
 )
 from playwright.sync_api import expect
-from test_app_modes_browser import status, wait_run
+from test_app_modes_browser import choose_scenario, status, wait_run
 
 from owm_panel.scenario import Scenario, new_scenario, run, write_new_scenario
 
@@ -46,14 +45,9 @@ def data_dir(tmp_path_factory, shared_data):
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, browser, data_dir):
-    server = start_server(tmp_path_factory.mktemp("new_plan_server"),
-                          args=["--data-dir", str(data_dir)])
-    opened = open_page(browser, server, timeout=TIMEOUT)
-    try:
-        yield {**opened, "server": server}
-    finally:
-        opened["context"].close()
-        server.stop()
+    with served_page(tmp_path_factory, browser, "new_plan_server",
+                     args=["--data-dir", str(data_dir)], timeout=TIMEOUT) as opened:
+        yield opened
 
 
 def summary_of(trips) -> str:
@@ -81,10 +75,7 @@ def test_a_constant_depth_scenario_opens_from_the_chooser_and_runs(offline_page,
     page = offline_page
     expected = summary_of(run(Scenario.from_toml(data_dir / "depth_plan.toml")).trips)
     before = status(page)
-    chooser = page.locator(".owm-scenario select")
-    label = next(t for t in chooser.locator("option").all_inner_texts()
-                 if t.endswith("depth_plan.toml"))
-    chooser.select_option(label=label)
+    choose_scenario(page, "depth_plan.toml")
     wait_run(page, before)
     page.locator(".owm-summary p", has_text=expected).wait_for(timeout=TIMEOUT)
     wait_title(page, "constant depth 20 m")

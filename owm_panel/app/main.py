@@ -31,6 +31,7 @@ import weakref
 
 import numpy as np
 import panel as pn
+from panel.io.resources import LOCAL_DIST
 
 from owm_panel.app.state import (
     MAX_LOG_BYTES,
@@ -103,6 +104,8 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     # A plan another session already ran is drawn with its results from the start; a
     # server's first page waits for the warm-up run (blocking the server's loop only then).
     served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+    if served:
+        _local_stylesheets(pn.state.curdoc)
     state.run_cached(wait_s=WARM_UP_WAIT_S if served else 0.0)
     new_plan = NewPlanState(state)  # the data card's new plan; its port and site clicked on the map
     controls = Controls(state, new_plan=new_plan)
@@ -174,6 +177,20 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
     page.app_parts = {"adaptation": adaptation, "routes": routes, "validation": validation,
                       "new_plan": new_plan}
     return page
+
+
+def _local_stylesheets(doc) -> None:
+    """Panel's stylesheets from this server, also in a session Bokeh makes anew.
+
+    Panel gives a page's components its stylesheets at the server's address when it renders
+    the page for its session (the template variable ``dist_url``), and at its CDN's otherwise.
+    A browser that connects after its session was discarded as unused (a slow machine: more
+    than the server's unused-session lifetime between page and websocket) is given a new
+    session, for which no page is rendered: offline, its stylesheets would not load. Set as
+    Panel's own page sets it, which overrides it when it does render the page.
+    """
+    rel = pn.state.rel_path
+    doc.template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
 
 
 def _tabs(first, *others, stylesheets=()) -> pn.Tabs:

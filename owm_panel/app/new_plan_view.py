@@ -6,9 +6,9 @@ from __future__ import annotations
 import io
 
 import holoviews as hv
-import pandas as pd
 import panel as pn
 
+from . import plots
 from .state.data import MAX_DATA_UPLOAD_BYTES
 from .state.new_plan import NewPlanState, parse_point
 
@@ -17,18 +17,14 @@ __all__ = ["NewPlanView", "picked_markers"]
 
 def picked_markers(port: str, site: str) -> hv.Points:
     """The new plan's port and site as typed or clicked (those that parse), as rings on the
-    map."""
+    map (:func:`~owm_panel.app.plots.new_plan_markers`)."""
     rows = []
     for place, text in (("new port", port), ("new site", site)):
         try:
             rows.append((*parse_point(text, place), place))
         except ValueError:
             continue
-    frame = pd.DataFrame(rows, columns=["lon", "lat", "place"])
-    return hv.Points(frame, kdims=["lon", "lat"], vdims=["place"]).opts(
-        marker="circle", size=16, fill_alpha=0.0, line_width=3, color="place",
-        cmap={"new port": "#444444", "new site": "#ff7f0e"}, tools=["hover"],
-        show_legend=False)
+    return plots.new_plan_markers(rows)
 
 
 class NewPlanView(pn.viewable.Viewer):

@@ -184,6 +184,16 @@ def waypoints(points) -> hv.Points:
     # no hover: the legs under the points name their speeds
 
 
+def new_plan_markers(rows) -> hv.Points:
+    """Rings at the new plan's port and site: ``rows`` of (lon [°E], lat [°N], place), place
+    "new port" or "new site"; named in the map's one hover tool."""
+    frame = pd.DataFrame(list(rows), columns=["lon", "lat", "place"])
+    frame["info"] = np.array([f"New plan's {p.split()[-1]}" for p in frame["place"]], dtype=str)
+    return hv.Points(frame, kdims=[_LON, _LAT], vdims=["place", "info"]).opts(
+        marker="circle", size=16, fill_alpha=0.0, line_width=3, color="place",
+        cmap={"new port": "#444444", "new site": "#ff7f0e"}, **_MAP_OPTS)
+
+
 def place_markers(points) -> hv.Points:
     """Port (first waypoint) and turbine (last waypoint) markers."""
     pts = _points(points)

@@ -148,11 +148,18 @@ class MapView(pn.viewable.Viewer):
             frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
             apply_ranges=False, toolbar="above" if self.compact else "right",
             active_tools=["point_draw"],
-            title=(f"Route and trip, {depth}" if depth else "Route and selected trip")
-            + (f" (click the new plan's {self._picker.pick})" if picking else
-               " (drag the white points)" if self.compact else
-               " (drag the white waypoints; a click adds one)" if not depth else
-               " (drag the waypoints; a click adds one)"), show_legend=False)
+            title=self._title(depth, picking), show_legend=False)
+
+    def _title(self, depth: str, picking: bool) -> str:
+        """The map's title: what it shows and what a click or a drag does; on a phone short
+        enough for its narrow frame."""
+        if picking:
+            what = f"click the new plan's {self._picker.pick}"
+            return f"Route: {what}" if self.compact else f"Route and trip ({what})"
+        if self.compact:
+            return f"Route and trip, {depth}" if depth else "Route and trip (drag the white points)"
+        return (f"Route and trip, {depth} (drag the waypoints; a click adds one)" if depth
+                else "Route and selected trip (drag the white waypoints; a click adds one)")
 
     def _picked_layers(self):
         """The new plan's port and site, and a layer whose tap stream reports clicks."""
