@@ -40,6 +40,10 @@ def screen(browser, server, size, **context):
 
 def finish(opened, name):
     page = opened["page"]
+    # the trip plot joins the page once it is shown: drawn before the picture is taken
+    page.wait_for_function("() => owm.source(d => 'bow_heave' in d) !== undefined",
+                           polling="raf")
+    page.wait_for_timeout(500)
     path = ARTIFACTS / f"app_screen_{name}.png"
     page.screenshot(path=str(path), full_page=True)
     IMAGES.mkdir(parents=True, exist_ok=True)
@@ -95,6 +99,9 @@ def test_a_phone_lays_out_at_its_width_with_the_sidebar_collapsed(browser, serve
     assert widths[0] <= 390 and widths[1] <= widths[2], widths
     chart = box(page, ".owm-map")
     assert chart["x"] >= 0 and chart["x"] + chart["width"] <= 390, chart
+    # the page's title wraps in the header instead of running off screen
+    title = page.locator("#header .title").first.bounding_box()
+    assert title["x"] + title["width"] <= 390, title
     finish(opened, "phone_390x844")
 
 

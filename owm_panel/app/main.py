@@ -64,6 +64,9 @@ __all__ = ["create_app", "serve"]
 
 #: Sidebar cards a phone opens collapsed (the limits, the landing and the schedule stay open).
 PHONE_COLLAPSED_CARDS = ("Data", "Route and speeds", "Speed adaptation", "Export")
+#: A phone's header: the page's title on two lines, a size smaller (Panel's is one line).
+PHONE_TITLE_CSS = ("#header .title { white-space: normal; font-size: 1.15em; "
+                   "line-height: 1.3em; }")
 #: Environment variables read when the app is started by ``panel serve`` without ``--args``.
 ENV_SCENARIO, ENV_DATA_DIR = "OWM_PANEL_SCENARIO", "OWM_PANEL_DATA_DIR"
 #: Set (non-empty) in the server's environment: one memory line per discarded session.
@@ -128,6 +131,8 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
         # none: the header's spinner restyles itself on and off around every callback; runs
         # show the progress bar and status
         busy_indicator=None)
+    if phone:  # the page's title wraps in the header, smaller, instead of running off screen
+        page.config.raw_css.append(PHONE_TITLE_CSS)
     trip = TripView(state)
     # Served, the trip plot (below the fold; almost half of the page's Bokeh models) joins
     # the page once it is shown, so that the results above it appear sooner.

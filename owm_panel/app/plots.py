@@ -349,10 +349,14 @@ def window_cells(grid, *, selected=None, height=None, zone=None) -> hv.Rectangle
     x ∈ [h − 0.5, h + 0.5]: :func:`grid_cell` inverts this for a click.
     """
     cells = _cell_frame(grid, selected=selected, zone=zone)
+    limits = {}
     if grid is None:
         n, ticks = 1, [(0.5, "")]
     else:
         n = grid.sizes["date"]
+        hours = grid["hour"].values.astype(float)
+        if hours.size:  # the columns' edges: no empty band beside the last departure hour
+            limits = {"xlim": (hours.min() - 0.5, hours.max() + 0.5)}
         dates = pd.DatetimeIndex(grid["date"].values)
         step = int(np.ceil(n / 10)) if n > 12 else 1  # a season: about ten labels per block
         ticks = [((2 - b) * (n + 1) + n - 1 - i + 0.5, d.strftime("%d %b"))
@@ -365,7 +369,7 @@ def window_cells(grid, *, selected=None, height=None, zone=None) -> hv.Rectangle
                                          ("", "@status")],
         title="Weather windows (Figure 10)", xlabel="Departure hour [UTC]", ylabel="",
         yticks=ticks, height=height or min(140 + 3 * 24 * n, 720), responsive=True,
-        toolbar=None)
+        toolbar=None, **limits)
 
 
 def window_titles(grid) -> hv.Labels:
