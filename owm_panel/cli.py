@@ -240,7 +240,11 @@ def _cmd_windows(args):
     if "vessel" in grid.dims:
         raise OwmError(f"results file '{args.results}' holds a fleet; expected --vessel NAME "
                        f"(one of {', '.join(str(v) for v in grid['vessel'].values)})")
+    # the departure hours only: a cell at an hour no trip leaves is no window to plan with
+    grid = windows.departure_columns(grid, windows.departure_hours_of(trips))
     print(windows.format_farm_grid(grid) if "site" in grid.dims else windows.format_grid(grid))
+    print(f"Columns: the departure hours {windows.departure_span(grid['hour'].values)} UTC; "
+          "trips depart at no other hour.")
     note = _zone_note_of(trips.attrs.get("scenario"))
     if note:
         print(note)

@@ -13,6 +13,7 @@ import pandas as pd
 import panel as pn
 import pytest
 
+from owm_panel import windows
 from owm_panel.app import plots
 from owm_panel.app.state import SAMPLE_DIR, PlanState
 from owm_panel.app.views import WindowsView
@@ -63,7 +64,7 @@ def test_the_grid_shows_only_the_hours_trips_depart(forecast):
 def test_a_grid_click_selects_the_trip_departing_at_that_cell(forecast):
     """Clicking the cell of day 1 (19 Nov), 11:00 in the MSI-out block selects the trip that
     departs then; a click at 15:00 (no departure) selects nothing."""
-    grid = plots.departure_columns(forecast.grid, forecast.scenario.departure_hours)
+    grid = windows.departure_columns(forecast.grid, forecast.scenario.departure_hours)
     n = grid.sizes["date"]
     y = (2 - 1) * (n + 1) + n - 1 - 1 + 0.5  # block 1 (MSI out), day 1
     cell = plots.grid_cell(grid, 11.2, y)

@@ -211,6 +211,9 @@ def test_new_writes_an_annotated_plan_that_runs_unedited(cli_path):
     assert "644 trips" in out["run"][1]
     assert "644 trips with known states, 0 unknown" in out["compare"][1]
     assert "Bow heave at the site [m], limit 0.60 m" in out["windows"][1]
+    # its columns are the plan's departure hours 6–12, not the working day's 6–20
+    assert "\n           0000111\n           6789012\n" in out["windows"][1]
+    assert "Columns: the departure hours 06:00–12:00 UTC" in out["windows"][1]
 
 
 def test_calm_and_rough_days_of_the_sample(cli_path):

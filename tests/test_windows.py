@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 
@@ -528,3 +529,22 @@ def test_window_grid_refuses_bad_series():
     with pytest.raises(InputError, match="hours"):
         window_grid(hourly, bow_heave_site=ok, msi_max_out=ok, msi_max_in=ok, hours=[24],
                     **kwargs)
+
+
+def test_the_grid_keeps_only_the_hours_trips_depart():
+    """A grid of the working day 6–20 h cut to departures at 6, 9 and 12 h: those three
+    columns, in words "06:00, 09:00, 12:00"; a span of every hour reads "06:00–12:00"; no
+    departure inside the working day leaves the grid whole."""
+    from owm_panel.windows import departure_columns, departure_hours_of, departure_span
+
+    hours = np.arange(6, 21)
+    grid = xr.Dataset({"bow_heave_site": (("date", "hour"), np.zeros((2, hours.size)))},
+                      coords={"date": pd.date_range("2018-11-18", periods=2), "hour": hours})
+    trips = xr.Dataset({"departure": ("trip", pd.to_datetime(
+        ["2018-11-18 06:00", "2018-11-18 09:00", "2018-11-19 12:00", "NaT"]))})
+    assert departure_hours_of(trips) == [6, 9, 12]
+    cut = departure_columns(grid, departure_hours_of(trips))
+    assert cut["hour"].values.tolist() == [6, 9, 12]
+    assert departure_span(cut["hour"].values) == "06:00, 09:00, 12:00"
+    assert departure_span(range(6, 13)) == "06:00–12:00"
+    assert departure_columns(grid, [3, 22])["hour"].size == hours.size

@@ -39,7 +39,6 @@ __all__ = [
     "bathymetry_mesh",
     "calendar_departure",
     "comparison_bars",
-    "departure_columns",
     "failure_marker",
     "grid_cell",
     "land",
@@ -409,30 +408,6 @@ def grid_cell(grid, x: float, y: float) -> tuple[int, int] | None:
     if hour not in {int(h) for h in grid["hour"].values}:
         return None
     return n - 1 - row, hour
-
-
-def departure_columns(grid, hours):
-    """The columns of a window grid at the hours trips depart.
-
-    A grid's columns are the working day's hours (``schedule.working_hours``); trips leave only
-    at ``schedule.departure_hours``, so a green cell at another hour is no window a planner can
-    use. Hours that are not whole or not columns of the grid are left out; when none is left
-    (departures outside the working day) the grid is returned whole.
-
-    Parameters
-    ----------
-    grid : xarray.Dataset or None
-        A window grid (:func:`owm_panel.windows.window_grid`).
-    hours : sequence of float [h UTC]
-        The departure hours.
-    """
-    if grid is None:
-        return None
-    wanted = {int(h) for h in hours if float(h) == int(h)}
-    keep = [int(h) for h in grid["hour"].values if int(h) in wanted]
-    if not keep or len(keep) == grid.sizes["hour"]:
-        return grid
-    return grid.sel(hour=keep)
 
 
 # --------------------------------------------------------------------------------------------

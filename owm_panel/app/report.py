@@ -17,6 +17,7 @@ import re
 
 import holoviews as hv
 
+from .. import windows
 from ..local_time import time_zone
 from . import plots
 from .state import PlanState
@@ -73,7 +74,7 @@ def windows_figure(state):
     if grid.sizes["date"] > plots.CALENDAR_AFTER_DAYS:
         return plots.window_calendar(state.evaluated)
     hours = sorted(float(h) for h in state.scenario.departure_hours)
-    return plots.window_grid_plot(plots.departure_columns(grid, hours), height=330,
+    return plots.window_grid_plot(windows.departure_columns(grid, hours), height=330,
                                   zone=site_zone(state.scenario))
 
 

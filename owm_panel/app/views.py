@@ -33,6 +33,7 @@ import pandas as pd
 import panel as pn
 import param
 
+from .. import windows
 from ..errors import OwmError
 from . import plots
 from .new_plan_view import NewPlanView, picked_markers
@@ -263,7 +264,7 @@ class WindowsView(pn.viewable.Viewer):
         grid, sc = self.state.grid, self.state.scenario
         if grid is not None:
             days = grid.sizes["date"]
-            hours = plots.departure_columns(grid, self._hours())["hour"].values
+            hours = windows.departure_columns(grid, self._hours())["hour"].values
         else:
             days = (sc.end - sc.start).days + 1
             hours = [h for h in sc.window_hours() if h in self._hours()] or sc.window_hours()
@@ -272,7 +273,7 @@ class WindowsView(pn.viewable.Viewer):
 
     def _legend_text(self):
         hours = self._drawn_shape[1]
-        span = f"{hours[0]:02d}:00–{hours[-1]:02d}:00" if hours else ""
+        span = windows.departure_span(hours)
         if self._drawn_shape[2] == "calendar":
             c = plots.CALENDAR_COLOURS
             return (f"<span style='color:{c['all']}'>■</span> every departure feasible "
@@ -324,7 +325,7 @@ class WindowsView(pn.viewable.Viewer):
         shown, selected = data
         if self._drawn_shape[2] == "calendar":
             return plots.window_calendar(shown, selected=selected)
-        grid = plots.departure_columns(shown, self._hours())
+        grid = windows.departure_columns(shown, self._hours())
         height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
         return (plots.window_cells(grid, selected=selected, height=height,
                                    zone=site_zone(self.state.scenario))
@@ -357,7 +358,7 @@ class WindowsView(pn.viewable.Viewer):
             if departure is not None:
                 st.select_departure(departure)
             return
-        cell = plots.grid_cell(plots.departure_columns(st.grid, self._hours()), x, y)
+        cell = plots.grid_cell(windows.departure_columns(st.grid, self._hours()), x, y)
         if cell is not None:
             st.select_cell(*cell)
 

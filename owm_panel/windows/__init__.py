@@ -56,7 +56,16 @@ from .explain import (
     phase_words,
     unknown_words,
 )
-from .grid import GRID_SYMBOLS, farm_grid, format_farm_grid, format_grid, window_grid
+from .grid import (
+    GRID_SYMBOLS,
+    departure_columns,
+    departure_hours_of,
+    departure_span,
+    farm_grid,
+    format_farm_grid,
+    format_grid,
+    window_grid,
+)
 
 __all__ = [
     "FAILURE_NAMES",
@@ -66,6 +75,9 @@ __all__ = [
     "apply_criteria",
     "daily_table",
     "data_notes",
+    "departure_columns",
+    "departure_hours_of",
+    "departure_span",
     "depth_limited_line",
     "evaluate_trips",
     "explain",

@@ -15,7 +15,9 @@ from ..errors import DataFileError, InputError, is_real, show_value
 from ..nomenclature import set_attributes
 from .criteria import Criteria
 
-__all__ = ["GRID_SYMBOLS", "format_grid", "window_grid"]
+__all__ = ["GRID_SYMBOLS", "departure_columns", "departure_hours_of", "departure_span",
+           "format_grid",
+           "window_grid"]
 
 _NAT = np.datetime64("NaT", "ns")
 
@@ -306,3 +308,59 @@ def format_farm_grid(grid: xr.Dataset) -> str:
     share = farm["workable_share"].to_series().mul(100).round(1)
     lines += [f"  {name:10s} {v:5.1f}" for name, v in share.items()]
     return "\n".join(lines)
+
+
+def departure_columns(grid, hours):
+    """The columns of a window grid at the hours trips depart.
+
+    A grid's columns are the working day's hours (``schedule.working_hours``); trips leave only
+    at ``schedule.departure_hours``, so a green cell at another hour is no window a planner can
+    use. Hours that are not whole or not columns of the grid are left out; when none is left
+    (departures outside the working day) the grid is returned whole.
+
+    Parameters
+    ----------
+    grid : xarray.Dataset or None
+        A window grid (:func:`window_grid`).
+    hours : sequence of float [h UTC]
+        The departure hours.
+    """
+    if grid is None:
+        return None
+    wanted = {int(h) for h in hours if float(h) == int(h)}
+    keep = [int(h) for h in grid["hour"].values if int(h) in wanted]
+    if not keep or len(keep) == grid.sizes["hour"]:
+        return grid
+    return grid.sel(hour=keep)
+
+
+# --------------------------------------------------------------------------------------------
+# Calendar of a long plan (a season's hindcast)
+# --------------------------------------------------------------------------------------------
+#: Calendar cells by the share of the day's departures that are feasible: all, more than half,
+#: some, none; grey when every departure of the day is unknown (no data).
+CALENDAR_COLOURS = {"all": "#2ca25f", "most": "#a1d99b", "some": "#fdae6b", "none": "#de2d26",
+                    "no data": "#bdbdbd"}
+_WEEKDAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
+#: Height of a calendar row (a week) [px]: a label of 11 px with room around it.
+CALENDAR_ROW_PX = 24
+#: Longer plans are drawn as a calendar: beyond two weeks, three blocks of day rows no longer
+#: fit a screen (or a printed page) at a readable row height.
+CALENDAR_AFTER_DAYS = 14
+
+
+def departure_hours_of(trips: xr.Dataset) -> list[int]:
+    """The whole hours [h UTC] at which the trips of results depart (their ``departure``)."""
+    departures = pd.DatetimeIndex(np.ravel(trips["departure"].values))
+    return sorted({int(h) for h in departures.dropna().hour})
+
+
+def departure_span(hours) -> str:
+    """Departure hours in words for a grid's legend: ``"06:00–12:00"``, or the hours listed
+    when they are not every hour of a span (``"06:00, 09:00, 12:00"``)."""
+    hours = sorted(int(h) for h in hours)
+    if not hours:
+        return ""
+    if hours == list(range(hours[0], hours[-1] + 1)):
+        return f"{hours[0]:02d}:00–{hours[-1]:02d}:00"
+    return ", ".join(f"{h:02d}:00" for h in hours)
