@@ -88,7 +88,7 @@ def _cmd_run(args):
         return _cmd_run_chunked(args, sc)
     out = _checked_out(args, sc)  # before the run, not after an hour of it
     _check_memory(args, sc)
-    prog = _Progress("trips", enabled=not args.quiet)
+    prog = _Progress("sea states", enabled=not args.quiet)  # the engine counts states
     t0 = time.perf_counter()
     lock = runs.output_lock(out) if out is not None else contextlib.nullcontext()
     with lock:  # a second run on the same output is told so
@@ -310,7 +310,7 @@ def _cmd_compare(args):
                               check=lambda s: _check_memory(args, s, long_runs=False))
     else:
         _check_memory(args, sc, long_runs=False)
-        prog = _Progress("trips", enabled=not args.quiet)
+        prog = _Progress("sea states", enabled=not args.quiet)  # the engine counts states
         try:
             res = run(sc, progress=stage_only("trips", prog), window_grid=False)
         finally:
