@@ -14,6 +14,7 @@ import pytest
 import test_app_modes_browser as modes
 from app_fixtures import (  # noqa: F401  (fixtures)
     ARTIFACTS,
+    BOKEH_JS,
     browser_type_launch_args,
     panel_state_reset,
     phase_max,
@@ -81,6 +82,16 @@ def test_a_constant_depth_scenario_opens_from_the_chooser_and_runs(offline_page,
     wait_title(page, "constant depth 20 m")
     assert page.locator(".owm-depth input").input_value() == "20"
     page.locator(".owm-assumed p", has_text="a constant depth of 20 m").wait_for()
+    # no bathymetry: no depth mesh or depth bar on the map, and its legend line says why
+    page.locator(".owm-map-legend", has_text="a constant depth of 20 m everywhere").wait_for()
+    page.evaluate(BOKEH_JS)  # the map was drawn anew for the new scenario
+    bars = page.evaluate("""() => {
+        const f = owm.figures().find(f => f.toolbar.tools.some(t => t.type == 'PointDrawTool'));
+        return [f.renderers.filter(r => r.glyph.type == 'QuadMesh' || r.glyph.type == 'Quad'
+                                        || r.glyph.type == 'Image').length,
+                [...f.below, ...f.right].filter(m => m.type == 'ColorBar').map(c => c.title)];
+    }""")
+    assert bars[0] == 0 and "Depth [m]" not in bars[1], bars
     assert "water level 0 m" in page.evaluate("owm.text('.owm-assumed')")
     page.locator(".owm-map").first.screenshot(path=str(ARTIFACTS / "app_depth_map.png"))
 

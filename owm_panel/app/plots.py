@@ -105,16 +105,13 @@ def bathymetry_mesh(bathymetry) -> hv.QuadMesh:
 
     Parameters
     ----------
-    bathymetry : xarray.Dataset or None
+    bathymetry : xarray.Dataset
         ``elevation`` [m] (negative below sea level) on ascending ``latitude``, ``longitude``.
     """
-    if bathymetry is None:
-        lon, lat, depth = np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.full((2, 2), np.nan)
-    else:
-        lon = bathymetry["longitude"].values
-        lat = bathymetry["latitude"].values
-        depth = -bathymetry["elevation"].values.astype(float)
-        depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
+    lon = bathymetry["longitude"].values
+    lat = bathymetry["latitude"].values
+    depth = -bathymetry["elevation"].values.astype(float)
+    depth = np.where(depth > 0, depth, np.nan)  # land (depth ≤ 0) is drawn by land()
     words = np.where(np.isnan(depth), "Land",
                      np.char.add(np.char.add("Depth ", np.char.mod(
                          "%.0f", np.nan_to_num(depth))), " m"))

@@ -95,7 +95,7 @@ class MapView(pn.viewable.Viewer):
                                        css_classes=["owm-map"])
         sc = state.scenario
         self._legend = pn.pane.HTML(pn.bind(self._speed_legend, sc.param.route_out,
-                                            sc.param.route_back),
+                                            sc.param.route_back, sc.param.depth),
                                     css_classes=["owm-map-legend"], margin=(0, 10))
         # one watcher: a new selection sets these together, and the map is updated once
         state.param.watch(self._on_selection, ["trip", "cursor_time", "failure_point"])
@@ -125,7 +125,9 @@ class MapView(pn.viewable.Viewer):
         alternatives = hv.DynamicMap(pn.bind(plots.alternative_routes,
                                              st.scenario.param.route_alternatives))
         bathymetry = st.bathymetry()
-        base = plots.bathymetry_mesh(bathymetry) * plots.land(st.coastline())
+        # a constant depth: no mesh (nothing to colour, no depth bar), the land alone
+        base = (plots.land(st.coastline()) if bathymetry is None
+                else plots.bathymetry_mesh(bathymetry) * plots.land(st.coastline()))
         lon = np.array([p[0] for p in route] or [0.0, 1.0])
         lat = np.array([p[1] for p in route] or [0.0, 1.0])
         if bathymetry is not None:
@@ -182,15 +184,18 @@ class MapView(pn.viewable.Viewer):
         return plots.route_legs(route_out, back=route_back)
 
     @staticmethod
-    def _speed_legend(route_out, route_back):
-        """The leg speeds of the route and their colours on the map, in one line."""
+    def _speed_legend(route_out, route_back, depth):
+        """The leg speeds of the route and their colours on the map, in one line, and what
+        the sea's colour means (a bathymetry's depth, or none for a constant depth)."""
         speeds = sorted({float(p[2]) for pts in (route_out[:-1], (route_back or [])[:-1])
                          for p in pts})
         swatches = " ".join(
             f"<span style='color:{c}'>▬</span>&nbsp;{v:g}&nbsp;kn"
             for v, c in zip(speeds, plots.leg_colours(speeds), strict=True))
+        sea = ("sea: its depth (bar below)" if depth is None else
+               f"a constant depth of {depth:g} m everywhere (no bathymetry)")
         return (f"<small>Route colours, by leg speed: {swatches}. Track: its MSI (bar at the "
-                "right); sea: its depth (bar below).</small>")
+                f"right); {sea}.</small>")
 
     @staticmethod
     def _selected_layers(trip, position, failure):
