@@ -64,7 +64,7 @@ def _local(ts, zone: str) -> pd.Timestamp:
 
 def local_clock(ts, zone: str, *, day: bool = False) -> str:
     """The local time of the UTC instant ``ts`` in ``zone``, e.g. "07:00 CET" (with
-    ``day``, "Sun 18 Nov 07:00 CET"); the zone's abbreviation, or its offset ("+04") where
+    ``day``, "Sun 18 Nov 07:00 CET"); the zone's abbreviation, or its offset ("UTC+4") where
     the tz database has none."""
     t = _local(ts, zone)
     return f"{t:%a %d %b }" * day + f"{t:%H:%M} {_abbreviation(t)}"

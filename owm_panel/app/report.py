@@ -21,7 +21,7 @@ from .. import windows
 from ..local_time import time_zone
 from . import plots
 from .state import PlanState
-from .state.words import day_lines, local_time_label, site_zone
+from .state.words import day_lines, site_zone, trip_title
 
 __all__ = ["PAGE_WIDTH_PX", "PRINTED_DAYS", "PRINT_CSS", "build_report"]
 
@@ -102,12 +102,7 @@ def build_report(state: PlanState) -> str:
     out, back = sc.routes()
     crit = sc.criteria()
     departure = trips["departure"].values[i]
-    verdict = state.verdict or {}
-    failing = "; ".join(verdict.get("failing") or []) or verdict.get("failure", "")
-    outcome = ("unknown (no data)" if verdict.get("unknown") else "feasible"
-               if verdict.get("feasible") else f"not feasible: {failing}")  # as the app says
-    trip_title = (f"Trip departing {_when(departure)} UTC{local_time_label(departure, zone)}"
-                  f" — {outcome}")
+    title = trip_title(departure, state.verdict or {}, zone)  # as the page says
     inputs = (
         "<table>"
         f"<tr><th>Period</th><td>{sc.start} – {sc.end}, departures "
@@ -156,7 +151,7 @@ def build_report(state: PlanState) -> str:
                  f"<h1>{html.escape(sc.title)}</h1><p>{html.escape(state.summary())}.</p>"
                  f"{inputs}<h2>Go / no-go per day</h2>{_day_table(trips, zone)}"
                  "<h2>Weather windows</h2>"), *figure("grid"),
-        ("html", f"<h2 class='owm-report-trip'>{html.escape(trip_title)}</h2>"
+        ("html", f"<h2 class='owm-report-trip'>{html.escape(title)}</h2>"
                  f"<p>{html.escape(state.why())}</p>"), *figure("trip0"), *figure("trip1"),
         ("html", "<p class='owm-note'>owm_panel report; times UTC, the site's local time "
                  "beside them. Synthetic sample data are labelled as such in their files.</p>"),
@@ -183,9 +178,3 @@ _PAGE = """
 {% endblock %}
 {% block inner_body %}{{ super() }}{{ print_when_drawn }}{% endblock %}
 """
-
-
-def _when(value) -> str:
-    import pandas as pd
-
-    return pd.Timestamp(value).strftime("%a %d %b %Y %H:%M")

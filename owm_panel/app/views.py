@@ -39,7 +39,7 @@ from . import plots
 from .new_plan_view import NewPlanView, picked_markers
 from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
-from .state.words import local_time_label, site_zone
+from .state.words import site_zone, trip_title
 from .study_views import AdaptationView, RouteChoiceView, ValidationView
 
 __all__ = ["AdaptationView", "ComparisonView", "Controls", "ExportView", "MapView",
@@ -57,10 +57,6 @@ def _slug(text: str) -> str:
     if len(slug) > 80:
         slug = slug[:81].rsplit("_", 1)[0]
     return slug or "plan"
-
-
-def _when(value) -> str:
-    return pd.Timestamp(value).strftime("%a %d %b %Y %H:%M")
 
 
 # --------------------------------------------------------------------------------------------
@@ -466,11 +462,7 @@ class TripView(pn.viewable.Viewer):
     def _title(verdict):
         if not verdict:
             return "### Trip\nNo results yet."
-        failing = "; ".join(verdict.get("failing") or []) or verdict["failure"]
-        outcome = ("unknown (no data)" if verdict["unknown"] else "feasible"
-                   if verdict["feasible"] else f"not feasible: {failing}")
-        return (f"### Trip departing {_when(verdict['departure'])} UTC"
-                f"{local_time_label(verdict['departure'], verdict.get('time_zone'))} — {outcome}\n"
+        return (f"### {trip_title(verdict['departure'], verdict, verdict.get('time_zone'))}\n"
                 "Sail-out (cyan), operation at the turbine (yellow), sail-in (pink); limits "
                 "dashed red; the first failure a dotted red line.")
 

@@ -129,15 +129,15 @@ class NewPlanState(param.Parameterized):
 
     def _catalogue(self):
         # the session's own choosers' files (the folder is listed once a session)
-        def files(name):  # {label: path}: the labels name no server folder
+        def choices(name):  # {label: path}: the labels name no server folder
             parameter = self.plan.param[name]
             names = parameter.names or {self.plan.folder.label(o): o for o in parameter.objects}
             return {k: v for k, v in names.items() if v is not None}
 
-        self.param.metocean_files.objects = files("metocean_files")
+        self.param.metocean_files.objects = choices("metocean_files")
         self.param.bathymetry_file.objects = {"none (constant depth)": None,
-                                              **files("bathymetry_file")}
-        vessels = files("vessel_file")
+                                              **choices("bathymetry_file")}
+        vessels = choices("vessel_file")
         if str(DEMO_VESSEL.resolve()) not in vessels.values():
             vessels[self.plan.folder.label(DEMO_VESSEL)] = str(DEMO_VESSEL.resolve())
         self.param.vessel_file.objects = vessels
@@ -157,17 +157,6 @@ class NewPlanState(param.Parameterized):
         else:
             self.param.update(site=point, pick="route", error="")
         return True
-
-    def points(self) -> dict:
-        """The port and the site as typed, ``{"port": (lon, lat), "site": …}`` (those that
-        parse)."""
-        out = {}
-        for name in ("port", "site"):
-            try:
-                out[name] = parse_point(getattr(self, name), name)
-            except InputError:
-                continue
-        return out
 
     # --- uploads ---------------------------------------------------------------------------
     def upload(self, filename: str, data: bytes) -> bool:
@@ -232,22 +221,10 @@ class NewPlanState(param.Parameterized):
                             "the file beside the scenario file.")
         return plan, text, findings
 
-    def make(self):
-        """The plan of the chosen files, port and site (:func:`new_scenario`), or None with
-        the reason in ``error``; its findings and TOML text are kept (nothing is written)."""
-        try:
-            built = self._build()
-        except OwmError as exc:
-            return self._refused(exc)
-        return self._made(*built)
-
-    def _refused(self, exc):
+    def _refused(self, exc) -> bool:
         self.param.update(error=self.plan.folder.redact(str(exc).replace("\n", " ")),
                           findings=[])
-
-    def _made(self, plan, text, findings):
-        self.param.update(text=text, error="", findings=findings)
-        return plan
+        return False
 
     async def make_and_run(self) -> bool:
         """Make the plan (reading the files in a worker thread), open it in the session and
@@ -258,10 +235,10 @@ class NewPlanState(param.Parameterized):
         self.making = True
         try:
             try:
-                built = await asyncio.to_thread(self._build)
+                plan, text, findings = await asyncio.to_thread(self._build)
             except OwmError as exc:
-                return bool(self._refused(exc))
-            plan = self._made(*built)
+                return self._refused(exc)
+            self.param.update(text=text, error="", findings=findings)
             if not self.plan.open_scenario(plan.scenario, label=f"new: {plan.scenario.title}"):
                 self.error = self.plan.error
                 return False

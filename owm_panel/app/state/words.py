@@ -1,8 +1,11 @@
-"""A refused plan in the planner's words (what the page shows next to the widget that caused
-it and over the results), from the scenario itself, not from the TOML-keyed message of
-:meth:`owm_panel.scenario.Scenario.validate`."""
+"""The plan in the planner's words: a refused plan (what the page shows next to the widget
+that caused it and over the results, from the scenario itself, not from the TOML-keyed message
+of :meth:`owm_panel.scenario.Scenario.validate`), the go/no-go of each day, the selected trip's
+title and its broken criteria, local time beside UTC."""
 
 from __future__ import annotations
+
+import pandas as pd
 
 from ...errors import OwmError
 from ...local_time import local_clock, local_span, time_zone
@@ -51,6 +54,17 @@ def local_time_label(ts, tz: str | None) -> str:
     return f" ({local_clock(ts, tz)})"
 
 
+def trip_title(departure, verdict: dict, zone: str | None) -> str:
+    """The selected trip's title, as the page and the report give it: "Trip departing Sun 18
+    Nov 2018 06:00 UTC (07:00 CET) — not feasible: sail-out MSI 31 % > 25 % (+6 %); …"
+    (every broken criterion with its margin, :func:`failing_criteria`)."""
+    failing = "; ".join(verdict.get("failing") or []) or verdict.get("failure", "")
+    outcome = ("unknown (no data)" if verdict.get("unknown") else "feasible"
+               if verdict.get("feasible") else f"not feasible: {failing}")
+    return (f"Trip departing {pd.Timestamp(departure):%a %d %b %Y %H:%M} UTC"
+            f"{local_time_label(departure, zone)} — {outcome}")
+
+
 def day_lines(evaluated, *, zone: str | None = None) -> list[str]:
     """Per day of departure, the go/no-go in one line, e.g. "Mon 19 Nov: go 06:00–10:00, 5 of
     7 departures" (runs of consecutive feasible departures as ranges; "no-go" when none is
@@ -66,8 +80,6 @@ def day_lines(evaluated, *, zone: str | None = None) -> list[str]:
         The site's time zone (IANA name, :func:`site_zone`); None: UTC only, unmarked.
     """
     import numpy as np
-    import pandas as pd
-
     departure = pd.DatetimeIndex(evaluated["departure"].values)
     feasible = evaluated["feasible"].values.astype(bool)
     unknown = evaluated["unknown"].values.astype(bool)
