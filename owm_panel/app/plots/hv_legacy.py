@@ -24,9 +24,9 @@ import numpy as np
 import pandas as pd
 from bokeh.models import HoverTool
 
-from ..constants import KNOT
-from ..local_time import local_clocks
-from ..nomenclature import label
+from ...constants import KNOT
+from ...local_time import local_clocks
+from ...nomenclature import label
 
 __all__ = [
     "CALENDAR_COLOURS",
