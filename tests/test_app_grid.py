@@ -7,7 +7,6 @@ here (day, hour), not from the plot builders.
 import asyncio
 import concurrent.futures
 
-import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
@@ -39,9 +38,8 @@ def hindcast():
 
 
 def drawn_cells(view) -> dict:
-    """The data of the glyph the view's plot draws its cells with (rendered to Bokeh)."""
-    pane = pn.panel(view).select(pn.pane.HoloViews)[0]
-    figure = hv.render(pane.object)
+    """The data of the glyph the view's plot draws its cells with."""
+    figure = pn.panel(view).select(pn.pane.Bokeh)[0].object
     sources = [r.data_source.data for r in figure.renderers if "colour" in r.data_source.data]
     assert len(sources) == 1
     return sources[0]
@@ -129,10 +127,10 @@ def test_the_printed_report_shows_the_windows_as_the_page_does(forecast, hindcas
     rows would be a pixel each on paper)."""
     from owm_panel.app.report import windows_figure
 
-    figure = hv.render(windows_figure(forecast))
+    figure = windows_figure(forecast)
     cells = [r.data_source.data for r in figure.renderers if "colour" in r.data_source.data]
     assert {round(x0 + 0.5) for x0 in cells[0]["x0"]} == {6, 7, 8, 9, 10, 11, 12}
     days = pd.DatetimeIndex(hindcast.evaluated["departure"].values).normalize().unique()
-    figure = hv.render(windows_figure(hindcast))
+    figure = windows_figure(hindcast)
     cells = [r.data_source.data for r in figure.renderers if "colour" in r.data_source.data]
     assert len(cells[0]["colour"]) == len(days)  # one cell a day

@@ -144,11 +144,13 @@ def test_map_clicks_set_the_port_then_the_site(data_dir):
     assert new.tap(1.38, 53.27) and new.site == "1.38000,53.27000"
     assert new.pick == "route"
     # the rings on the map stand at the clicked points
-    from owm_panel.app.new_plan_view import picked_markers
+    from owm_panel.app import plots
+    from owm_panel.app.new_plan_view import picked_points
 
-    rings = picked_markers(new.port, new.site).dframe()
-    assert rings[["lon", "lat"]].values.tolist() == [[0.85, 52.973], [1.38, 53.27]]
-    assert rings["info"].tolist() == ["New plan's port", "New plan's site"]
+    rings = plots.new_plan_columns(picked_points(new.port, new.site))
+    assert np.column_stack([rings["lon"], rings["lat"]]).tolist() == [[0.85, 52.973],
+                                                                      [1.38, 53.27]]
+    assert list(rings["info"]) == ["New plan's port", "New plan's site"]
     new.plan.running = True  # a run of the session is going on: said, nothing made
     assert not _sync(new.make_and_run())
     assert "a run is going on" in new.error and new.text == ""

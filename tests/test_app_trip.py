@@ -120,8 +120,8 @@ def test_with_speed_adaptation_a_panel_shows_the_speeds_sailed_in_knots(plan):
         figs = figures(root)
         assert len(figs) == 6 and view.__panel__().objects[-1].object == ""
         trip = plan.trip
-        by_label = {item.label["value"]: item.renderers[0].data_source.data["speed"]
-                    for item in figs[5].legend[0].items}
+        by_label = {item.label["value"]: item.renderers[0].data_source.data[
+                        item.renderers[0].glyph.y] for item in figs[5].legend[0].items}
         for label, name in (("through the water", "speed_through_water"),
                             ("over ground", "speed_over_ground"),
                             ("planned (leg)", "planned_speed")):

@@ -52,8 +52,6 @@ def test_summer_time_ends_on_the_last_sunday_of_october_in_copenhagen():
 def test_the_window_grid_hover_gives_each_departures_local_time_across_the_change():
     """The grid's cells name their departure in UTC and in the site's time, an hour apart on
     either side of the end of summer time (the offsets computed here with pandas)."""
-    import holoviews as hv
-
     from owm_panel.app import plots
 
     BLOCKS = ("bow_heave_site", "msi_max_out", "msi_max_in")
@@ -68,7 +66,7 @@ def test_the_window_grid_hover_gives_each_departures_local_time_across_the_chang
         | {"daylight": (("date", "hour"), np.ones((2, 2), bool))},
         coords={"date": dates, "hour": hours},
         attrs={"bow_heave_limit": 0.6, "msi_sail_out_limit": 25.0, "msi_sail_in_limit": 25.0})
-    figure = hv.render(plots.window_cells(grid, zone=ZONE))
+    figure = plots.window_grid_plot(grid, zone=ZONE)
     data = next(r.data_source.data for r in figure.renderers if "hour" in r.data_source.data)
     shown = set(zip(data["date"], data["hour"], strict=True))
     for day in dates:

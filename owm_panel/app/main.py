@@ -101,9 +101,10 @@ def create_app(scenario_path=None, *, data_dir=None) -> pn.template.BootstrapTem
                  global_loading_spinner=True)
     state = PlanState(data_dir=data_dir, scenario_path=scenario_path)
     _SESSION_STATES.add(state)
-    # One render per change: hold the document's events, and freeze its model graph so that
-    # Bokeh recomputes it once, not once per HoloViews plot the change updates.
-    state.batch = lambda *, structural=False: pn.io.hold(freeze=True)
+    # One render per change: hold the document's events. New columns of the plots' sources
+    # change no model of the page's graph; only a change that draws new plots freezes the
+    # graph, so that Bokeh walks the page's models once at its end, not once per plot.
+    state.batch = lambda *, structural=False: pn.io.hold(freeze=structural)
     # A plan another session already ran is drawn with its results from the start; a
     # server's first page waits for the warm-up run (blocking the server's loop only then).
     served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None

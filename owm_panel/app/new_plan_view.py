@@ -1,30 +1,28 @@
 """The data card's new plan (:class:`NewPlanView`) and its markers on the map
-(:func:`picked_markers`): files, a port and a site clicked on the map, and "New plan"."""
+(:func:`picked_points`): files, a port and a site clicked on the map, and "New plan"."""
 
 from __future__ import annotations
 
 import io
 
-import holoviews as hv
 import panel as pn
 
-from . import plots
 from .state.data import MAX_DATA_UPLOAD_BYTES
 from .state.new_plan import NewPlanState, parse_point
 
-__all__ = ["NewPlanView", "picked_markers"]
+__all__ = ["NewPlanView", "picked_points"]
 
 
-def picked_markers(port: str, site: str) -> hv.Points:
-    """The new plan's port and site as typed or clicked (those that parse), as rings on the
-    map (:func:`~owm_panel.app.plots.new_plan_markers`)."""
+def picked_points(port: str, site: str) -> list[tuple[float, float, str]]:
+    """The new plan's port and site as typed or clicked (those that parse): (lon, lat, place)
+    rows for their rings on the map (:func:`~owm_panel.app.plots.new_plan_columns`)."""
     rows = []
     for place, text in (("new port", port), ("new site", site)):
         try:
             rows.append((*parse_point(text, place), place))
         except ValueError:
             continue
-    return plots.new_plan_markers(rows)
+    return rows
 
 
 class NewPlanView(pn.viewable.Viewer):

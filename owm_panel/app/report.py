@@ -16,6 +16,7 @@ import html
 import re
 
 import holoviews as hv
+from bokeh.model import Model
 
 from .. import windows
 from ..local_time import time_zone
@@ -120,13 +121,14 @@ def build_report(state: PlanState) -> str:
 
     figures = {}
     if res.grid is not None:
-        figures["grid"] = windows_figure(state).opts(responsive=False, width=PAGE_WIDTH_PX,
-                                                     toolbar=None)
-    trip = trips.isel(trip=i)
-    for k, (panel, marks) in enumerate(zip(plots.trip_panels(trip)[:2],
-                                           plots.trip_marks(trip, state.verdict), strict=True)):
-        figures[f"trip{k}"] = (panel * marks).opts(**plots.trip_panel_options(k)).opts(
-            responsive=False, width=PAGE_WIDTH_PX, height=175, toolbar=None)
+        figures["grid"] = windows_figure(state)
+    trip_plot = plots.TripPlot(trips.isel(trip=i), state.verdict)
+    for k, panel in enumerate(trip_plot.panels[:2]):  # bow heave and MSI, each its time axis
+        panel.xaxis.visible = True
+        panel.height = 175
+        figures[f"trip{k}"] = panel
+    for fig in figures.values():
+        fig.update(sizing_mode="fixed", width=PAGE_WIDTH_PX, toolbar_location=None)
     cmp = state.comparison
     if cmp.get("calibration") is not None:
         figures["figure11"] = plots.comparison_bars(cmp["calibration"]).opts(
@@ -136,7 +138,7 @@ def build_report(state: PlanState) -> str:
             responsive=False, width=PAGE_WIDTH_PX)
     rendered = {}
     for key, element in figures.items():
-        rendered[key] = hv.render(element)
+        rendered[key] = element if isinstance(element, Model) else hv.render(element)
         rendered[key].name = key  # the page template embeds each root by its name
 
     def figure(key):

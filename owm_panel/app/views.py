@@ -1,23 +1,20 @@
 r"""Thin Panel views of a :class:`~owm_panel.app.state.PlanState`.
 
 Each view is a ``pn.viewable.Viewer`` that lays out widgets made *from* the state's parameters
-(``from_param``; bound to ``obj.param.x``, never to values) and ``hv.DynamicMap`` plots fed by
+(``from_param``; bound to ``obj.param.x``, never to values) and the plain Bokeh figures of
 :mod:`owm_panel.app.plots`. Views hold no plan logic: a click, a drag or a widget change calls
 one state method or sets one parameter. Panes carry ``css_classes`` (``owm-…``) so that tests and
 stylesheets can find them inside Bokeh's shadow DOM.
 
-One way of updating plots, for the whole app: HoloViews streams feeding ``hv.DynamicMap``\ s.
-Each plot is drawn once in a ``pn.pane.HoloViews``; new data go to an ``hv.streams.Pipe`` (or a
-stream of its own, e.g. the trip's verdict) or come from the parameters a map is bound to, and
-HoloViews updates the drawn data sources and ranges in place. The app batches each change in
-``pn.io.hold(freeze=True)`` (:func:`owm_panel.app.main.create_app`). Why this one, measured
-against the alternatives (the figures are in the app's performance notes): replacing a pane's
-``object`` rebuilds its Bokeh models and makes Bokeh re-walk the page's model graph on every
-change, several times slower; plain Bokeh figures with their ``ColumnDataSource.data``
-replaced would be faster still, but would mean rewriting every builder of
-:mod:`owm_panel.app.plots` (the HTML report and the notebooks use them as HoloViews elements)
-and doing HoloViews' work (colour mapping, hover, ranges, datetime axes) by hand. Streams keep
-the builders pure HoloViews and meet the latency budget of a limit change.
+One way of updating plots, for the whole app: each plot is a Bokeh figure drawn once in a
+``pn.pane.Bokeh``, and a change replaces the ``ColumnDataSource.data`` of the layers it moves
+(the plot classes' ``update``/``show_*`` methods), under ``pn.io.hold``
+(:func:`owm_panel.app.main.create_app`). New columns change no model of the page's graph, so
+a change costs what its data cost; a plot of another shape (more days, another bathymetry,
+speed adaptation on) is a new figure in the same pane. Why not HoloViews streams on
+``DynamicMap``\ s, as before issue 23: each update of a HoloViews plot recomputed its ranges
+and froze the document, and Bokeh re-walks every model of the page at the end of a freeze:
+two thirds of a grid click's server time (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -25,7 +22,6 @@ from __future__ import annotations
 import html
 import io
 import re
-from functools import partial
 
 import holoviews as hv
 import numpy as np
@@ -36,7 +32,7 @@ import param
 from .. import windows
 from ..errors import OwmError
 from . import plots
-from .new_plan_view import NewPlanView, picked_markers
+from .new_plan_view import NewPlanView, picked_points
 from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
 from .state.words import site_zone, trip_title
@@ -62,11 +58,6 @@ def _slug(text: str) -> str:
 # --------------------------------------------------------------------------------------------
 # Map
 # --------------------------------------------------------------------------------------------
-#: What the map shows of the selection: the trip, the vessel's (lon, lat) at the cursor time
-#: and the first failure's (lon, lat).
-_Selection = hv.streams.Stream.define("Selection", trip=None, position=None, failure=None)
-
-
 class MapView(pn.viewable.Viewer):
     """Bathymetry, coastline, port and turbine, the route coloured by leg speed (drag the
     waypoints), the selected trip's track coloured by MSI and the vessel at the cursor time;
@@ -87,43 +78,27 @@ class MapView(pn.viewable.Viewer):
         # the new plan's card (NewPlanState): while its ``pick`` is the port or the site, a
         # click sets that point (picker.tap) instead of adding a waypoint
         self._picker = picker
-        self._pane = pn.pane.HoloViews(self._overlay(), linked_axes=False,
-                                       css_classes=["owm-map"])
+        self._pane = pn.pane.Bokeh(self._new_map(), css_classes=["owm-map"])
         sc = state.scenario
         self._legend = pn.pane.HTML(pn.bind(self._speed_legend, sc.param.route_out,
                                             sc.param.route_back, sc.param.depth),
                                     css_classes=["owm-map-legend"], margin=(0, 10))
-        # one watcher: a new selection sets these together, and the map is updated once
         state.param.watch(self._on_selection, ["trip", "cursor_time", "failure_point"])
-        state.scenario.param.watch(self._on_route, ["route_out", "route_back", "bathymetry",
-                                                    "depth"])
+        sc.param.watch(self._on_route, ["route_out", "route_back", "bathymetry", "depth"])
+        sc.param.watch(self._on_alternatives, ["route_alternatives"])
         if picker is not None:
             picker.param.watch(self._on_route, ["pick"])
+            picker.param.watch(self._on_picked, ["port", "site"])
 
-    def _overlay(self):
+    def _new_map(self):
+        """A new figure for the scenario's bathymetry (or constant depth), showing the route,
+        the selection and the new plan's points as they are."""
         st = self.state
-        route = [list(p) for p in st.scenario.route_out]
+        sc = st.scenario
+        route = [list(p) for p in sc.route_out]
         self._shown = [(float(p[0]), float(p[1])) for p in route]
-        # Streams hold their source weakly: keep the element and the stream on the view.
-        self._points = plots.waypoints(route)
         picking = self._picker is not None and self._picker.pick != "route"
-        self._draw = hv.streams.PointDraw(source=self._points, add=not picking, drag=True,
-                                          empty_value=0.0)
-        self._draw.add_subscriber(self._on_draw)
-        legs = hv.DynamicMap(pn.bind(self._legs, st.scenario.param.route_out,
-                                     st.scenario.param.route_back))
-        # the selected trip's track, the vessel at the cursor and the first failure: one
-        # stream and one map, so that a change of any of them updates the map once
-        self._selection = _Selection(trip=st.trip, position=st.vessel_at(st.cursor_time),
-                                     failure=st.failure_point)
-        selection = hv.DynamicMap(self._selected_layers, streams=[self._selection])
-        places = hv.DynamicMap(pn.bind(plots.place_markers, st.scenario.param.route_out))
-        alternatives = hv.DynamicMap(pn.bind(plots.alternative_routes,
-                                             st.scenario.param.route_alternatives))
         bathymetry = st.bathymetry()
-        # a constant depth: no mesh (nothing to colour, no depth bar), the land alone
-        base = (plots.land(st.coastline()) if bathymetry is None
-                else plots.bathymetry_mesh(bathymetry) * plots.land(st.coastline()))
         lon = np.array([p[0] for p in route] or [0.0, 1.0])
         lat = np.array([p[1] for p in route] or [0.0, 1.0])
         if bathymetry is not None:
@@ -133,21 +108,23 @@ class MapView(pn.viewable.Viewer):
             lon, lat = np.r_[lon.min() - pad, lon.max() + pad], np.r_[lat.min() - pad,
                                                                     lat.max() + pad]
         xlim, ylim = (float(lon.min()), float(lon.max())), (float(lat.min()), float(lat.max()))
-        # Equal distances on both axes at the mean latitude, as fixed frame sizes: HoloViews'
-        # data_aspect would search the figure's tools on every update.
+        # equal distances on both axes at the mean latitude, as fixed frame sizes
         width = self.COMPACT_FRAME_WIDTH if self.compact else self.FRAME_WIDTH
         height = int(width * (ylim[1] - ylim[0]) / max(xlim[1] - xlim[0], 1e-9)
                      / np.cos(np.deg2rad(np.mean(ylim))))
-        layers = base * alternatives * legs * selection * places * self._points
+        self._map = plots.MapPlot(
+            route, back=sc.route_back, alternatives=sc.route_alternatives,
+            bathymetry=bathymetry, coastline=st.coastline(), xlim=xlim, ylim=ylim,
+            frame_width=width, frame_height=min(max(height, 200), 700),
+            title=self._title(st.depth_text(), picking), add=not picking,
+            compact=self.compact)
+        self._drawn = (None, None, None)  # (trip, position, failure) shown
+        self._on_selection()
         if self._picker is not None:
-            layers = layers * self._picked_layers()
-        depth = st.depth_text()
-        return layers.opts(
-            # the axes are the bathymetry's, fixed: no ranges from the layers on each update
-            frame_width=width, frame_height=min(max(height, 200), 700), xlim=xlim, ylim=ylim,
-            apply_ranges=False, toolbar="above" if self.compact else "right",
-            active_tools=["point_draw"],
-            title=self._title(depth, picking), show_legend=False)
+            self._on_picked()
+            self._map.on_tap(self._on_tap)
+        self._map.on_draw(self._on_draw)
+        return self._map.figure
 
     def _title(self, depth: str, picking: bool) -> str:
         """The map's title: what it shows and what a click or a drag does; on a phone short
@@ -160,24 +137,12 @@ class MapView(pn.viewable.Viewer):
         return (f"Route and trip, {depth} (drag the waypoints; a click adds one)" if depth
                 else "Route and selected trip (drag the white waypoints; a click adds one)")
 
-    def _picked_layers(self):
-        """The new plan's port and site, and a layer whose tap stream reports clicks."""
-        picker = self._picker
-        marks = hv.DynamicMap(pn.bind(picked_markers, picker.param.port, picker.param.site))
-        # a tap stream reaches the browser only from a single-element DynamicMap
-        hit = hv.DynamicMap(lambda: hv.Points([], kdims=["lon", "lat"]))
-        tap = hv.streams.Tap(source=hit)
-        tap.add_subscriber(self._on_tap)
-        self._tap = (hit, tap)  # streams hold their source weakly
-        return marks * hit
+    def _on_picked(self, *events):
+        self._map.show_new_plan(picked_points(self._picker.port, self._picker.site))
 
     def _on_tap(self, x=None, y=None):
         if x is not None and y is not None and self._picker is not None:
             self._picker.tap(x, y)
-
-    @staticmethod
-    def _legs(route_out, route_back):
-        return plots.route_legs(route_out, back=route_back)
 
     @staticmethod
     def _speed_legend(route_out, route_back, depth):
@@ -193,30 +158,40 @@ class MapView(pn.viewable.Viewer):
         return (f"<small>Route colours, by leg speed: {swatches}. Track: its MSI (bar at the "
                 f"right); {sea}.</small>")
 
-    @staticmethod
-    def _selected_layers(trip, position, failure):
-        return (plots.trip_track(trip) * plots.vessel_marker(position)
-                * plots.failure_marker(failure))
-
     def _on_selection(self, *events):
+        """Draw what changed of the selection: the track, the vessel, the first failure."""
         st = self.state
-        self._selection.event(trip=st.trip, position=st.vessel_at(st.cursor_time),
-                              failure=st.failure_point)
+        now = (st.trip, st.vessel_at(st.cursor_time), st.failure_point)
+        trip, position, failure = self._drawn
+        if now[0] is not trip:
+            self._map.show_trip(now[0])
+        if now[1] != position:
+            self._map.show_vessel(now[1])
+        if now[2] != failure:
+            self._map.show_failure(now[2])
+        self._drawn = now
 
-    def _on_draw(self, data):
-        if not data or "lon" not in data:
-            return
-        moved = list(zip(map(float, data["lon"]), map(float, data["lat"]), strict=True))
+    def _on_draw(self, lon, lat):
+        moved = list(zip(map(float, lon), map(float, lat), strict=True))
         if moved == self._shown:
-            return
+            return  # the route drawn (by this view, or a drag back to where it was)
         self._shown = moved
-        if not self.state.move_waypoints(data["lon"], data["lat"]):
-            self._pane.object = self._overlay()  # refused: put the points back
+        if not self.state.move_waypoints(lon, lat):
+            self._show_route()  # refused: put the points back
+
+    def _show_route(self):
+        sc = self.state.scenario
+        self._shown = [(float(p[0]), float(p[1])) for p in sc.route_out]
+        self._map.show_route(sc.route_out, back=sc.route_back)
 
     def _on_route(self, *events):
-        now = [(float(p[0]), float(p[1])) for p in self.state.scenario.route_out]
-        if now != self._shown or any(e.name in ("bathymetry", "depth", "pick") for e in events):
-            self._pane.object = self._overlay()
+        if any(e.name in ("bathymetry", "depth", "pick") for e in events):
+            self._pane.object = self._new_map()
+        else:
+            self._show_route()
+
+    def _on_alternatives(self, *events):
+        self._map.show_alternatives(self.state.scenario.route_alternatives)
 
     def __panel__(self):
         return pn.Column(self._pane, self._legend, margin=0)
@@ -243,8 +218,8 @@ class WindowsView(pn.viewable.Viewer):
         self._drawn_grid = st.grid is not None
         self._legend = pn.pane.Markdown(self._legend_text(), sizing_mode="stretch_width",
                                         css_classes=["owm-grid-legend"])
-        self._pane = pn.pane.HoloViews(self._plot(), linked_axes=False,
-                                       sizing_mode="stretch_width", css_classes=["owm-grid"])
+        self._pane = pn.pane.Bokeh(self._plot(), sizing_mode="stretch_width",
+                                   css_classes=["owm-grid"])
         st.param.watch(self._on_change, ["grid", "verdict", "evaluated"])
         summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
@@ -309,28 +284,20 @@ class WindowsView(pn.viewable.Viewer):
         return st.grid, self._selected()
 
     def _plot(self):
-        self._sent = self._shown()  # what the plot shows
-        self._cells = hv.streams.Pipe(data=self._sent)
-        content = hv.DynamicMap(self._content, streams=[self._cells])
-        # A tap stream reaches the browser only from a single-element DynamicMap: an empty,
-        # never redrawn layer carries it (a tap anywhere on the plot reports its x, y).
-        hit = hv.DynamicMap(lambda: hv.Points([], kdims=["x0", "y0"]))
-        tap = hv.streams.Tap(source=hit)
-        tap.add_subscriber(self._on_tap)
-        self._streams = (content, hit, tap)  # streams hold their source weakly
-        # Not framewise: the axes depend only on the grid's shape, and a new shape gets a new
-        # plot (_on_change).
-        return (content * hit).opts(show_legend=False, active_tools=["pan"])
-
-    def _content(self, data):
-        shown, selected = data
+        """A new plot of the drawn shape, showing what :meth:`_shown` says."""
+        self._sent = shown, selected = self._shown()  # what the plot shows
         if self._drawn_shape[2] == "calendar":
-            return plots.window_calendar(shown, selected=selected)
-        grid = windows.departure_columns(shown, self._hours())
-        height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
-        return (plots.window_cells(grid, selected=selected, height=height,
-                                   zone=site_zone(self.state.scenario))
-                * plots.window_titles(grid))
+            self._grid_plot = plots.CalendarPlot(shown, selected=selected)
+        else:
+            height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
+            self._grid_plot = plots.WindowGridPlot(self._columns(shown), selected=selected,
+                                                   height=height,
+                                                   zone=site_zone(self.state.scenario))
+        self._grid_plot.on_tap(self._on_tap)
+        return self._grid_plot.figure
+
+    def _columns(self, grid):
+        return None if grid is None else windows.departure_columns(grid, self._hours())
 
     def _on_change(self, *events):
         grid = self.state.grid
@@ -345,7 +312,10 @@ class WindowsView(pn.viewable.Viewer):
         if self._sent[0] is shown[0] and self._sent[1] == shown[1]:
             return  # a new verdict of the same cell on the same grid (a trip input changed)
         self._sent = shown
-        self._cells.send(shown)
+        if self._drawn_shape[2] == "calendar":
+            self._grid_plot.update(shown[0], selected=shown[1])
+        else:
+            self._grid_plot.update(self._columns(shown[0]), selected=shown[1])
 
     def _summary(self, evaluated, grid):
         return self.state.summary()
@@ -370,10 +340,6 @@ class WindowsView(pn.viewable.Viewer):
 # --------------------------------------------------------------------------------------------
 # Trip (Figures 8–9)
 # --------------------------------------------------------------------------------------------
-#: The verdict the trip panels' limits and first failure are drawn for.
-_Verdict = hv.streams.Stream.define("Verdict", verdict={})
-
-
 class TripView(pn.viewable.Viewer):
     """The selected trip's time series on one time axis, phases shaded, limits drawn, first
     failure marked, and with speed adaptation the speeds sailed; the pointer's time moves the
@@ -383,10 +349,8 @@ class TripView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         st = state
-        self._panels = (object(), None)  # (trip shown, its panels): nothing shown yet
-        self._marks = (object(), None, None)  # (trip, verdict, their marks)
-        self._plot = pn.pane.HoloViews(self._layout_of(st.trip), sizing_mode="stretch_width",
-                                       linked_axes=False, css_classes=["owm-trip-plot"])
+        self._plot = pn.pane.Bokeh(self._new_plot(), sizing_mode="stretch_width",
+                                   css_classes=["owm-trip-plot"])
         st.param.watch(self._on_trip, ["trip"])
         st.param.watch(self._on_verdict, ["verdict"])
         title = pn.pane.Markdown(pn.bind(self._title, st.param.verdict),
@@ -397,59 +361,25 @@ class TripView(pn.viewable.Viewer):
         self._layout = pn.Column(title, self._plot, speeds, css_classes=["owm-trip"],
                                  sizing_mode="stretch_width")
 
-    def _layout_of(self, trip):
-        """One map per panel (its shading, curves and, on the bow-heave and MSI panels, the
-        limits): a new trip updates each panel once, a new verdict only the two with limits.
-        The panels share one time axis, labelled under the last."""
-        self._n = n = plots.trip_panel_count(trip)
-        self._trip = hv.streams.Pipe(data=trip)
-        self._verdicts = [_Verdict(verdict=self.state.verdict) for _ in range(2)]
-        self._dmaps = [hv.DynamicMap(partial(self._panel, i), cache_size=1,
-                                     streams=[self._trip, self._verdicts[i]] if i < 2
-                                     else [self._trip]) for i in range(n)]
-        # A pointer stream reaches the browser only from a single-element map: an empty,
-        # never redrawn layer of each panel carries it.
-        self._pointers = []
-        for _ in range(n):
-            layer = hv.DynamicMap(plots.trip_pointer_layer)
-            pointer = hv.streams.PointerX(source=layer)
-            pointer.add_subscriber(self._on_pointer)
-            self._pointers.append((layer, pointer))  # streams hold their source weakly
-        return hv.Layout([(dmap * layer).opts(**plots.trip_panel_options(
-            i, time_axis=i == n - 1)) for i, (dmap, (layer, _)) in enumerate(
-                zip(self._dmaps, self._pointers, strict=True))]).cols(1)
-
-    def _panel(self, i, data, verdict=None):
-        if self._panels[0] is not data:  # the panels' data once per trip
-            self._panels = (data, plots.trip_layers(data))
-        panel = self._panels[1][i]
-        if verdict is None:
-            return panel
-        if self._marks[0] is not data or self._marks[1] is not verdict:
-            self._marks = (data, verdict, plots.trip_marks(data, verdict))
-        return panel * self._marks[2][i]
+    def _new_plot(self):
+        st = self.state
+        self._trip_plot = plots.TripPlot(st.trip, st.verdict)
+        self._trip_plot.on_pointer(self._on_pointer)
+        self._shown = st.trip
+        return self._trip_plot.figure
 
     def _on_trip(self, *events):
         st = self.state
-        if plots.trip_panel_count(st.trip) != self._n:  # adaptation on or off: a panel more
-            self._plot.object = self._layout_of(st.trip)  # or less, a new layout
+        if plots.trip_panel_count(st.trip) != len(self._trip_plot.panels):
+            self._plot.object = self._new_plot()  # adaptation on or off: a panel more or less
             return
-        for stream in self._verdicts:  # no event: the trip's sends it along
-            stream.update(verdict=st.verdict)
-        self._trip.send(st.trip)
+        self._shown = st.trip
+        self._trip_plot.update(st.trip, st.verdict)
 
     def _on_verdict(self, *events):
-        new = self.state.verdict
-        if self._verdicts[0].verdict is new:  # sent with a new trip
-            return
-        # only the panels whose marks change (a new MSI limit: not the bow-heave panel)
-        for stream, shown, drawn in zip(self._verdicts, plots.trip_mark_values(new),
-                                        plots.trip_mark_values(self._verdicts[0].verdict),
-                                        strict=True):
-            if repr(shown) != repr(drawn):  # repr: NaN limits compare equal
-                stream.event(verdict=new)
-            else:
-                stream.update(verdict=new)
+        st = self.state
+        if self._shown is st.trip:  # a new trip draws its verdict with it
+            self._trip_plot.update_marks(st.trip, st.verdict)
 
     @staticmethod
     def _speed_note(trip):
@@ -466,12 +396,8 @@ class TripView(pn.viewable.Viewer):
                 "Sail-out (cyan), operation at the turbine (yellow), sail-in (pink); limits "
                 "dashed red; the first failure a dotted red line.")
 
-    def _on_pointer(self, x=None):
-        if x is None:
-            return
-        if isinstance(x, int | float | np.integer | np.floating):
-            x = np.datetime64(int(x), "ms")  # a datetime axis reports ms since the epoch
-        self.state.cursor_time = np.datetime64(pd.Timestamp(x), "ns")
+    def _on_pointer(self, time):
+        self.state.cursor_time = time
 
     def __panel__(self):
         return self._layout

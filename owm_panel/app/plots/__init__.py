@@ -16,4 +16,9 @@ References
    Marine Science, vol. 7, 588624, 2021. :doi:`10.3389/fmars.2020.588624`
 """
 
-from .hv_legacy import *  # noqa: F403  (until each view's module replaces it)
+from .grid import *  # noqa: F403
+from .map import *  # noqa: F403
+from .trip import *  # noqa: F403
+
+# until the charts module replaces them
+from .hv_legacy import comparison_bars, monthly_bars, probability_plot, validation_scatter  # noqa: F401, E402, I001

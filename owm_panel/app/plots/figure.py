@@ -24,17 +24,19 @@ TOOLS = ("pan", "box_zoom", "wheel_zoom", "reset", "save")
 def new_figure(*, height: int, title: str = "", width: int | None = None,
                x_axis_label: str = "", y_axis_label: str = "", x_axis_type: str = "linear",
                x_range=None, y_range=None, tools: tuple[str, ...] = TOOLS,
-               toolbar_location: str | None = "right") -> figure:
+               toolbar_location: str | None = "right",
+               x_axis_location: str = "below") -> figure:
     """A figure of the app: as wide as its pane unless ``width`` [px] is given, ``height``
     [px] high, panning by drag, the wheel off until picked."""
     options = {"x_range": x_range, "y_range": y_range}
     fig = figure(title=title, height=height, x_axis_label=x_axis_label,
                  y_axis_label=y_axis_label, x_axis_type=x_axis_type, tools=list(tools),
-                 toolbar_location=toolbar_location,
+                 toolbar_location=toolbar_location, x_axis_location=x_axis_location,
                  active_drag="pan" if "pan" in tools else "auto", active_scroll=None,
                  **({"width": width} if width else {"sizing_mode": "stretch_width"}),
                  **{k: v for k, v in options.items() if v is not None})
     fig.toolbar.logo = None
+    fig.title.text_font_size = "12pt"
     fig.xgrid.grid_line_color = fig.ygrid.grid_line_color = "#e5e5e5"
     return fig
 
