@@ -17,3 +17,6 @@ References
 """
 
 from .hv_legacy import *  # noqa: F403  (until each view's module replaces it)
+
+# isort: split
+from .charts import *  # noqa: F403  (after the legacy names: its builders replace theirs)
