@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import html
 
-import holoviews as hv
 import panel as pn
 
 from . import plots
@@ -152,9 +151,9 @@ class ValidationView(pn.viewable.Viewer):
                                    description=f"A motion log (≤ {MAX_LOG_BYTES // 2**20} MB): "
                                                "CSV or NMEA $PASHR + $GPGGA + $GPZDA")
         self._upload.param.watch(self._on_upload, ["value"])
-        plots_ = [pn.pane.HoloViews(hv.DynamicMap(pn.bind(self._scatter, q, va.param.result)),
-                                    linked_axes=False, css_classes=[f"owm-validation-{q}"])
-                  for q in ("bow_heave", "msi")]
+        self._scatters = [plots.ValidationScatter(q) for q in ("bow_heave", "msi")]
+        self._drawn = None  # the (stats, predicted) the plots show
+        va.param.watch(self._on_result, ["result"])
         self._layout = pn.Column(
             pn.pane.Markdown(
                 "### Validation against measured motions\nUpload a motion log: "
@@ -171,15 +170,25 @@ class ValidationView(pn.viewable.Viewer):
                           css_classes=["owm-log-error"], sizing_mode="stretch_width"),
             pn.pane.Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
                      css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
-            pn.Row(*plots_), css_classes=["owm-validation"], sizing_mode="stretch_width")
+            pn.Row(*(pn.pane.Bokeh(p.figure, css_classes=[f"owm-validation-{p.quantity}"])
+                     for p in self._scatters)),
+            css_classes=["owm-validation"], sizing_mode="stretch_width")
+        self._on_result()
 
     async def _on_upload(self, event):
         if event.new is not None:
             await self.validation.load(self._upload.filename, event.new)
 
-    @staticmethod
-    def _scatter(quantity, result):
-        return plots.validation_scatter(result.get("stats"), result.get("predicted"), quantity)
+    def _on_result(self, *events):
+        result = self.validation.result or {}
+        windows = (result.get("stats"), result.get("predicted"))
+        if self._drawn is not None and all(a is b for a, b in zip(windows, self._drawn,
+                                                                  strict=True)):
+            return  # a limit changed: the same windows, judged anew
+        self._drawn = windows
+        with pn.io.hold():  # one message to the browser for both plots
+            for scatter in self._scatters:
+                scatter.update(*windows)
 
     @staticmethod
     def _text(result, name):

@@ -509,33 +509,37 @@ class ComparisonView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         st = state
+        self._bars = plots.ComparisonBars()
+        self._monthly = plots.MonthlyBars()
+        self._probability = plots.ProbabilityPlot()
         state.param.watch(self._on_comparison, ["comparison"])
-        bars = hv.DynamicMap(pn.bind(plots.comparison_bars, self.param.calibration))
-        monthly = hv.DynamicMap(pn.bind(lambda c: plots.monthly_bars(c.get("monthly")),
-                                        st.param.comparison))
-        prob = hv.DynamicMap(pn.bind(lambda c: plots.probability_plot(c.get("probability")),
-                                     st.param.comparison))
+        self.param.watch(self._on_calibration, ["calibration"])
         self._layout = pn.Column(
             pn.pane.Markdown(pn.bind(self._text, st.param.comparison),
                      css_classes=["owm-calibration"], sizing_mode="stretch_width"),
-            pn.pane.HoloViews(bars, linked_axes=False, sizing_mode="stretch_width",
-                              css_classes=["owm-figure11"]),
-            pn.pane.HoloViews(monthly, linked_axes=False, sizing_mode="stretch_width",
-                              css_classes=["owm-figure12"]),
-            # always drawn (empty without members, the note says why): a HoloViews pane's
-            # bound ``visible`` passes Panel's ``design`` on to the Bokeh figure, which
-            # refuses it
-            pn.pane.HoloViews(prob, linked_axes=False, sizing_mode="stretch_width",
-                              css_classes=["owm-probability"]),
+            pn.pane.Bokeh(self._bars.figure, sizing_mode="stretch_width",
+                          css_classes=["owm-figure11"]),
+            pn.pane.Bokeh(self._monthly.figure, sizing_mode="stretch_width",
+                          css_classes=["owm-figure12"]),
+            # always drawn, empty without members (the note says why)
+            pn.pane.Bokeh(self._probability.figure, sizing_mode="stretch_width",
+                          css_classes=["owm-probability"]),
             pn.pane.Markdown(pn.bind(self._probability_note, st.param.comparison),
                              css_classes=["owm-probability-note"], sizing_mode="stretch_width"),
             css_classes=["owm-comparison"], sizing_mode="stretch_width")
         self._on_comparison()
 
     def _on_comparison(self, *events):
-        calibration = self.state.comparison.get("calibration")
-        if calibration is not self.calibration:  # the 81 pairs change only with a run
-            self.calibration = calibration
+        comparison = self.state.comparison
+        with pn.io.hold():  # one message to the browser for the three figures
+            calibration = comparison.get("calibration")
+            if calibration is not self.calibration:  # the 81 pairs change only with a run
+                self.calibration = calibration  # redraws Figure 11 (_on_calibration)
+            self._monthly.update(comparison.get("monthly"))
+            self._probability.update(comparison.get("probability"))
+
+    def _on_calibration(self, event):
+        self._bars.update(event.new)
 
     @staticmethod
     def _probability_note(comparison):
