@@ -297,15 +297,13 @@ def test_ensemble_comparison_draws_and_the_look_ahead_finds_the_members(state):
     departure at the departure times (HoloViews raised DataError on the per-member times), and
     the look-ahead of work durations evaluates the members' states (it failed with a shape
     mismatch), so that the next step of the work-duration box evaluates no state."""
-    import holoviews as hv
-
     from owm_panel.app import plots
     from owm_panel.app.state import prefetch_work_durations, state_memo
 
     state.scenario.ensemble_members = 3
     assert run(state), state.error
     prob = state.comparison["probability"]
-    fig = hv.render(plots.probability_plot(prob))
+    fig = plots.probability_plot(prob)
     xs = [r.data_source.data["departure"] for r in fig.renderers if "departure"
           in r.data_source.data]
     np.testing.assert_array_equal(xs[0], state.evaluated["departure"].values)

@@ -16,6 +16,7 @@ import html
 import re
 
 import holoviews as hv
+from bokeh.model import Model
 
 from .. import windows
 from ..local_time import time_zone
@@ -129,14 +130,12 @@ def build_report(state: PlanState) -> str:
             responsive=False, width=PAGE_WIDTH_PX, height=175, toolbar=None)
     cmp = state.comparison
     if cmp.get("calibration") is not None:
-        figures["figure11"] = plots.comparison_bars(cmp["calibration"]).opts(
-            responsive=False, width=PAGE_WIDTH_PX)
+        figures["figure11"] = plots.comparison_bars(cmp["calibration"], width=PAGE_WIDTH_PX)
     if cmp.get("monthly") is not None:
-        figures["figure12"] = plots.monthly_bars(cmp["monthly"]).opts(
-            responsive=False, width=PAGE_WIDTH_PX)
+        figures["figure12"] = plots.monthly_bars(cmp["monthly"], width=PAGE_WIDTH_PX)
     rendered = {}
-    for key, element in figures.items():
-        rendered[key] = hv.render(element)
+    for key, element in figures.items():  # Bokeh figures as they are, HoloViews rendered
+        rendered[key] = element if isinstance(element, Model) else hv.render(element)
         rendered[key].name = key  # the page template embeds each root by its name
 
     def figure(key):
