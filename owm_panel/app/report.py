@@ -134,7 +134,7 @@ def build_report(state: PlanState) -> str:
     if cmp.get("monthly") is not None:
         figures["figure12"] = plots.monthly_bars(cmp["monthly"], width=PAGE_WIDTH_PX)
     rendered = {}
-    for key, element in figures.items():  # Bokeh figures as they are, HoloViews rendered
+    for key, element in figures.items():
         rendered[key] = element if isinstance(element, Model) else hv.render(element)
         rendered[key].name = key  # the page template embeds each root by its name
 
