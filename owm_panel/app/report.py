@@ -15,9 +15,6 @@ from __future__ import annotations
 import html
 import re
 
-import holoviews as hv
-from bokeh.model import Model
-
 from .. import windows
 from ..local_time import time_zone
 from . import plots
@@ -131,15 +128,12 @@ def build_report(state: PlanState) -> str:
         fig.update(sizing_mode="fixed", width=PAGE_WIDTH_PX, toolbar_location=None)
     cmp = state.comparison
     if cmp.get("calibration") is not None:
-        figures["figure11"] = plots.comparison_bars(cmp["calibration"]).opts(
-            responsive=False, width=PAGE_WIDTH_PX)
+        figures["figure11"] = plots.comparison_bars(cmp["calibration"], width=PAGE_WIDTH_PX)
     if cmp.get("monthly") is not None:
-        figures["figure12"] = plots.monthly_bars(cmp["monthly"]).opts(
-            responsive=False, width=PAGE_WIDTH_PX)
-    rendered = {}
-    for key, element in figures.items():
-        rendered[key] = element if isinstance(element, Model) else hv.render(element)
-        rendered[key].name = key  # the page template embeds each root by its name
+        figures["figure12"] = plots.monthly_bars(cmp["monthly"], width=PAGE_WIDTH_PX)
+    rendered = figures
+    for key, fig in figures.items():
+        fig.name = key  # the page template embeds each root by its name
 
     def figure(key):
         return [("html", "<div class='owm-figure'>"), ("root", key), ("html", "</div>")] if (
