@@ -10,6 +10,7 @@ import html
 import panel as pn
 
 from . import plots
+from .panes import FigurePane
 from .state import (
     MAX_LOG_BYTES,
     AdaptationState,
@@ -170,7 +171,7 @@ class ValidationView(pn.viewable.Viewer):
                           css_classes=["owm-log-error"], sizing_mode="stretch_width"),
             pn.pane.Markdown(pn.bind(self._text, va.param.result, va.param.log_name),
                      css_classes=["owm-validation-stats"], sizing_mode="stretch_width"),
-            pn.Row(*(pn.pane.Bokeh(p.figure, css_classes=[f"owm-validation-{p.quantity}"])
+            pn.Row(*(FigurePane(p.figure, css=f"owm-validation-{p.quantity}", stretch=False)
                      for p in self._scatters)),
             css_classes=["owm-validation"], sizing_mode="stretch_width")
         self._on_result()

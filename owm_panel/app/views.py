@@ -32,6 +32,7 @@ from .. import windows
 from ..errors import OwmError
 from . import plots
 from .new_plan_view import NewPlanView, picked_points
+from .panes import FigurePane
 from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
 from .state.words import site_zone, trip_title
@@ -77,7 +78,7 @@ class MapView(pn.viewable.Viewer):
         # the new plan's card (NewPlanState): while its ``pick`` is the port or the site, a
         # click sets that point (picker.tap) instead of adding a waypoint
         self._picker = picker
-        self._pane = pn.pane.Bokeh(self._new_map(), css_classes=["owm-map"])
+        self._pane = FigurePane(self._new_map(), css="owm-map", stretch=False)
         sc = state.scenario
         self._legend = pn.pane.HTML(pn.bind(self._speed_legend, sc.param.route_out,
                                             sc.param.route_back, sc.param.depth),
@@ -217,8 +218,7 @@ class WindowsView(pn.viewable.Viewer):
         self._drawn_grid = st.grid is not None
         self._legend = pn.pane.Markdown(self._legend_text(), sizing_mode="stretch_width",
                                         css_classes=["owm-grid-legend"])
-        self._pane = pn.pane.Bokeh(self._plot(), sizing_mode="stretch_width",
-                                   css_classes=["owm-grid"])
+        self._pane = FigurePane(self._plot(), css="owm-grid")
         st.param.watch(self._on_change, ["grid", "verdict", "evaluated"])
         summary = pn.pane.Markdown(pn.bind(self._summary, st.param.evaluated, st.param.grid),
                                    css_classes=["owm-summary"], sizing_mode="stretch_width")
@@ -348,8 +348,7 @@ class TripView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         st = state
-        self._plot = pn.pane.Bokeh(self._new_plot(), sizing_mode="stretch_width",
-                                   css_classes=["owm-trip-plot"])
+        self._plot = FigurePane(self._new_plot(), css="owm-trip-plot")
         st.param.watch(self._on_trip, ["trip"])
         st.param.watch(self._on_verdict, ["verdict"])
         title = pn.pane.Markdown(pn.bind(self._title, st.param.verdict),
@@ -442,13 +441,10 @@ class ComparisonView(pn.viewable.Viewer):
         self._layout = pn.Column(
             pn.pane.Markdown(pn.bind(self._text, st.param.comparison),
                      css_classes=["owm-calibration"], sizing_mode="stretch_width"),
-            pn.pane.Bokeh(self._bars.figure, sizing_mode="stretch_width",
-                          css_classes=["owm-figure11"]),
-            pn.pane.Bokeh(self._monthly.figure, sizing_mode="stretch_width",
-                          css_classes=["owm-figure12"]),
+            FigurePane(self._bars.figure, css="owm-figure11"),
+            FigurePane(self._monthly.figure, css="owm-figure12"),
             # always drawn, empty without members (the note says why)
-            pn.pane.Bokeh(self._probability.figure, sizing_mode="stretch_width",
-                          css_classes=["owm-probability"]),
+            FigurePane(self._probability.figure, css="owm-probability"),
             pn.pane.Markdown(pn.bind(self._probability_note, st.param.comparison),
                              css_classes=["owm-probability-note"], sizing_mode="stretch_width"),
             css_classes=["owm-comparison"], sizing_mode="stretch_width")
