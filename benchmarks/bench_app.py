@@ -76,8 +76,8 @@ def reruns(*, repeat=3):
 
 def drawn_page():
     """A page drawn into a document that is Panel's current one, as in a served session (so
-    that the app's ``pn.io.hold(freeze=True)`` batches each change as it does there), with
-    the default plan's results."""
+    that the app's ``pn.io.hold`` batches each change as it does there), with the default
+    plan's results."""
     doc = Document()
     pn.state.curdoc = doc
     page = main.create_app()
@@ -88,8 +88,8 @@ def drawn_page():
 
 def plot_updates():
     """CPU of the server's part of two updates of a drawn page, through the app's one way of
-    updating plots (HoloViews Pipe streams on DynamicMaps): a new selected trip (the trip
-    plot's five panels and the map's track), and a new MSI sail-out limit (the trips
+    updating plots (new columns in the Bokeh figures' ``ColumnDataSource``\ s): a new selected
+    trip (the trip plot's five panels and the map's track), and a new MSI sail-out limit (the trips
     re-judged, the window grid and the trip's marks redrawn)."""
     plan = drawn_page()
     trips = [plan.last_run.trips.isel(trip=i) for i in range(plan.last_run.trips.sizes["trip"])]

@@ -137,7 +137,9 @@ def test_the_comparison_view_updates_its_figures_in_place():
 
     plan = _Plan()
     view = ComparisonView(plan)
-    panes = {c: p for p in pn.panel(view).select(pn.pane.Bokeh) for c in p.css_classes}
+    boxes = [b for b in pn.panel(view).select(pn.Column)  # a figure's box carries its class
+             if len(b) == 1 and isinstance(b[0], pn.pane.Bokeh)]
+    panes = {c: b[0] for b in boxes for c in b.css_classes}
     before = {c: p.object for c, p in panes.items()}
     m = _maxima()
     cal = compare.calibrate(m, msi_limits=[25.0], bow_limits=[0.6])

@@ -4,9 +4,27 @@ class tests and stylesheets find the plot by (a Bokeh pane does not pass its own
 
 from __future__ import annotations
 
+import functools
+
 import panel as pn
 
-__all__ = ["FigurePane"]
+__all__ = ["FigurePane", "held"]
+
+
+def held(watcher):
+    """A view's watcher that changes figures' data, its changes sent as one message
+    (``pn.io.hold``).
+
+    The hold is also what makes such a change safe where Panel runs the callback that caused
+    it without the document's lock (a table edit, an async button's callback): Bokeh refuses
+    a direct change of a served document there, and Panel's hold sends the held changes itself,
+    as it does for its own widgets.
+    """
+    @functools.wraps(watcher)
+    def run(*args, **kwargs):
+        with pn.io.hold():
+            return watcher(*args, **kwargs)
+    return run
 
 
 class FigurePane(pn.viewable.Viewer):

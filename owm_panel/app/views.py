@@ -8,8 +8,9 @@ stylesheets can find them inside Bokeh's shadow DOM.
 
 One way of updating plots, for the whole app: each plot is a Bokeh figure drawn once in a
 ``pn.pane.Bokeh``, and a change replaces the ``ColumnDataSource.data`` of the layers it moves
-(the plot classes' ``update``/``show_*`` methods), under ``pn.io.hold``
-(:func:`owm_panel.app.main.create_app`). New columns change no model of the page's graph, so
+(the plot classes' ``update``/``show_*`` methods), under ``pn.io.hold`` (the views' watchers
+are :func:`~owm_panel.app.panes.held`; a run's results are published in one
+``state.batch``, :func:`owm_panel.app.main.create_app`). New columns change no model of the page's graph, so
 a change costs what its data cost; a plot of another shape (more days, another bathymetry,
 speed adaptation on) is a new figure in the same pane. Why not HoloViews streams on
 ``DynamicMap``\ s, as before issue 23: each update of a HoloViews plot recomputed its ranges
@@ -32,7 +33,7 @@ from .. import windows
 from ..errors import OwmError
 from . import plots
 from .new_plan_view import NewPlanView, picked_points
-from .panes import FigurePane
+from .panes import FigurePane, held
 from .report import build_report  # re-exported: the report's home is report.py
 from .state import MAX_UPLOAD_BYTES, PlanState
 from .state.words import site_zone, trip_title
@@ -137,6 +138,7 @@ class MapView(pn.viewable.Viewer):
         return (f"Route and trip, {depth} (drag the waypoints; a click adds one)" if depth
                 else "Route and selected trip (drag the white waypoints; a click adds one)")
 
+    @held
     def _on_picked(self, *events):
         self._map.show_new_plan(picked_points(self._picker.port, self._picker.site))
 
@@ -158,6 +160,7 @@ class MapView(pn.viewable.Viewer):
         return (f"<small>Route colours, by leg speed: {swatches}. Track: its MSI (bar at the "
                 f"right); {sea}.</small>")
 
+    @held
     def _on_selection(self, *events):
         """Draw what changed of the selection: the track, the vessel, the first failure."""
         st = self.state
@@ -171,6 +174,7 @@ class MapView(pn.viewable.Viewer):
             self._map.show_failure(now[2])
         self._drawn = now
 
+    @held
     def _on_draw(self, lon, lat):
         moved = list(zip(map(float, lon), map(float, lat), strict=True))
         if moved == self._shown:
@@ -184,12 +188,14 @@ class MapView(pn.viewable.Viewer):
         self._shown = [(float(p[0]), float(p[1])) for p in sc.route_out]
         self._map.show_route(sc.route_out, back=sc.route_back)
 
+    @held
     def _on_route(self, *events):
         if any(e.name in ("bathymetry", "depth", "pick") for e in events):
             self._pane.object = self._new_map()
         else:
             self._show_route()
 
+    @held
     def _on_alternatives(self, *events):
         self._map.show_alternatives(self.state.scenario.route_alternatives)
 
@@ -298,6 +304,7 @@ class WindowsView(pn.viewable.Viewer):
     def _columns(self, grid):
         return None if grid is None else windows.departure_columns(grid, self._hours())
 
+    @held
     def _on_change(self, *events):
         grid = self.state.grid
         if self._shape() != self._drawn_shape or self._drawn_grid != (grid is not None):
@@ -366,6 +373,7 @@ class TripView(pn.viewable.Viewer):
         self._shown = st.trip
         return self._trip_plot.figure
 
+    @held
     def _on_trip(self, *events):
         st = self.state
         if plots.trip_panel_count(st.trip) != len(self._trip_plot.panels):
@@ -374,6 +382,7 @@ class TripView(pn.viewable.Viewer):
         self._shown = st.trip
         self._trip_plot.update(st.trip, st.verdict)
 
+    @held
     def _on_verdict(self, *events):
         st = self.state
         if self._shown is st.trip:  # a new trip draws its verdict with it

@@ -176,7 +176,7 @@ class TripPlot:
         marks = trip_limit_columns(trip, verdict or {})
         self._limits = [ColumnDataSource(data=limit) for limit, _ in marks]
         self._failures = [ColumnDataSource(data=failure) for _, failure in marks]
-        self._drawn_marks = trip_mark_values(verdict if trip is not None else {})
+        self._drawn_marks = trip_mark_values((verdict or {}) if trip is not None else {})
         self.panels = [self._panel(i, time_axis=i == n - 1) for i in range(n)]
         self.figure = gridplot([[f] for f in self.panels], merge_tools=True,
                                toolbar_location="right", sizing_mode="stretch_width")
