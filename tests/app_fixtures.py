@@ -272,7 +272,7 @@ def open_page(browser, server, *, viewport=(1600, 1100), timeout=90_000, **conte
     blocked = watch_offline(context)
     page = context.new_page()
     errors = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("pageerror", lambda e: errors.append(e.stack or str(e)))
     page.set_default_timeout(timeout)
     page.goto(server.url)
     page.locator(".owm-summary p", has_text="departures feasible").wait_for()
@@ -311,7 +311,7 @@ def stays_offline(opened, *, no_traceback=False):
     start = len(log.read_text(encoding="utf-8")) if log else 0
     yield opened["page"]
     assert opened["blocked"][before:] == [], "the page asked for resources off the machine"
-    assert opened["errors"] == []
+    assert opened["errors"] == [], opened["errors"][:3]
     if log:
         logged = log.read_text(encoding="utf-8")[start:]
         assert "Traceback" not in logged, logged

@@ -234,8 +234,9 @@ def test_route_choice_mode_shows_the_candidates(offline_page):
                  if t.endswith("route_choice.toml"))
     chooser.select_option(label=label)
     wait_run(page, before)
-    page.wait_for_function("() => owm.source(d => 'route' in d && d.route.length > 0) "
-                           "!== undefined", polling=200)
+    page.wait_for_function("() => owm.source(d => 'info' in d && d.info.length > 0 && "
+                           "String(d.info[0]).startsWith('Alternative route')) !== undefined",
+                           polling=200)
     shot(page, "body", "route_choice_plan")
     tab(page, "Route choice")
     page.locator(".owm-routes-run button").wait_for()

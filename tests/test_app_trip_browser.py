@@ -38,7 +38,7 @@ PANELS = """() => {
                 legend: [...m.right, ...m.center, ...m.left, ...m.above, ...m.below]
                   .filter(l => l.type == 'Legend')
                   .flatMap(l => l.items.map(i => i.label && i.label.value)),
-                columns: m.renderers.map(r => Object.keys(r.data_source.data || {}))});
+                curves: m.renderers.map(r => r.glyph.y && r.glyph.y.field).filter(f => f)});
     }
   }
   return out.sort((a, b) => a.top - b.top);
@@ -108,7 +108,7 @@ def test_with_speed_adaptation_the_speeds_sailed_are_shown(page):
     speed = shown[-1]
     assert speed["title"].startswith("Speed through the water")
     assert {"through the water", "over ground", "planned (leg)"} <= set(speed["legend"])
-    assert ["time", "speed"] in [sorted(c, reverse=True) for c in speed["columns"]]
+    assert {"speed_through_water", "speed_over_ground", "planned_speed"} <= set(speed["curves"])
     check_spacing(shown)
     assert page.evaluate("owm.text('.owm-trip-speed-note')") in ("", None)
     page.locator(".owm-trip").first.screenshot(

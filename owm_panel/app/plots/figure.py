@@ -43,10 +43,12 @@ def new_figure(*, height: int, title: str = "", width: int | None = None,
 
 def columns(frame) -> dict:
     """The columns of a table (a ``pandas.DataFrame`` or a mapping of arrays) as the data of
-    a ``ColumnDataSource``: one numpy array per column."""
+    a ``ColumnDataSource``: one numpy array per column; an empty one of objects, sent as an
+    empty list (BokehJS refuses an empty float array as a column of colours)."""
     if isinstance(frame, pd.DataFrame):
-        return {c: frame[c].to_numpy() for c in frame.columns}
-    return {c: np.asarray(v) for c, v in frame.items()}
+        frame = {c: frame[c].to_numpy() for c in frame.columns}
+    return {c: np.asarray(v) if len(v) else np.array([], dtype=object)
+            for c, v in frame.items()}
 
 
 def new_source(frame) -> ColumnDataSource:

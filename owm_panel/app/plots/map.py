@@ -176,10 +176,9 @@ def alternative_route_columns(alternatives) -> dict:
     """The scenario's candidate routes (``route.alternatives``) as lines (``lon``, ``lat``:
     one list per route)."""
     routes = [_points(p) for p in alternatives or []]
-    return columns({"lon": [a[:, 0] for a in routes], "lat": [a[:, 1] for a in routes],
-                    "info": np.array([f"Alternative route {i + 1}" for i in range(len(routes))],
-                                     object)}) if routes else {
-        "lon": [], "lat": [], "info": np.array([], object)}
+    # lists of arrays: routes of different lengths are no 2-d array
+    return {"lon": [a[:, 0] for a in routes], "lat": [a[:, 1] for a in routes],
+            "info": np.array([f"Alternative route {i + 1}" for i in range(len(routes))], object)}
 
 
 def _land_columns(polygons) -> dict:
