@@ -87,7 +87,7 @@ def drawn_page():
 
 
 def plot_updates():
-    """CPU of the server's part of two updates of a drawn page, through the app's one way of
+    r"""CPU of the server's part of two updates of a drawn page, through the app's one way of
     updating plots (new columns in the Bokeh figures' ``ColumnDataSource``\ s): a new selected
     trip (the trip plot's five panels and the map's track), and a new MSI sail-out limit (the trips
     re-judged, the window grid and the trip's marks redrawn)."""

@@ -87,14 +87,15 @@ def test_the_panels_share_one_time_axis_that_spans_the_trip_shown(plan):
 
 
 def test_a_new_limit_redraws_only_the_panels_with_limits(plan):
-    doc, _view, root = drawn(plan)
+    _doc, _view, root = drawn(plan)
     figs = figures(root)
-    changed = []
-    doc.on_change(lambda event: changed.append(getattr(event, "model", None)))
+    # what each panel's sources hold: a source given new data holds another object
+    held = [[s.data for s in sources(f)] for f in figs]
     before = plan.scenario.msi_sail_out_limit
     plan.scenario.msi_sail_out_limit = before + 3.0
     try:
-        touched = [i for i, f in enumerate(figs) if any(s in changed for s in sources(f))]
+        touched = [i for i, f in enumerate(figs)
+                   if any(s.data is not d for s, d in zip(sources(f), held[i], strict=True))]
         assert touched == [1]  # the MSI limit line; no other panel's data is sent again
         assert any(np.isclose(np.asarray(s.data.get("msi", []), float), before + 3.0).any()
                    for s in sources(figs[1]))  # the sail-out limit drawn at its new value

@@ -9,9 +9,9 @@ stylesheets can find them inside Bokeh's shadow DOM.
 One way of updating plots, for the whole app: each plot is a Bokeh figure drawn once in a
 ``pn.pane.Bokeh``, and a change replaces the ``ColumnDataSource.data`` of the layers it moves
 (the plot classes' ``update``/``show_*`` methods), under ``pn.io.hold`` (the views' watchers
-are :func:`~owm_panel.app.panes.held`; a run's results are published in one
-``state.batch``, :func:`owm_panel.app.main.create_app`). New columns change no model of the page's graph, so
-a change costs what its data cost; a plot of another shape (more days, another bathymetry,
+are :func:`~owm_panel.app.panes.held`; a run's results are published in one ``state.batch``,
+:func:`owm_panel.app.main.create_app`). New columns change no model of the page's graph, so a
+change costs what its data cost; a plot of another shape (more days, another bathymetry,
 speed adaptation on) is a new figure in the same pane. Why not HoloViews streams on
 ``DynamicMap``\ s, as before issue 23: each update of a HoloViews plot recomputed its ranges
 and froze the document, and Bokeh re-walks every model of the page at the end of a freeze:
