@@ -125,6 +125,12 @@ def test_a_phone_sidebar_opens_short_with_the_limits_first(browser, server):
     opened["context"].close()
 
 
+def luminance(colour: str) -> float:
+    """Relative luminance of a ``#rrggbb`` colour (ITU-R BT.709 weights, no gamma)."""
+    r, g, b = (int(colour[i:i + 2], 16) / 255 for i in (1, 3, 5))
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
 def test_the_map_has_one_hover_tool_with_words_and_its_colour_bars(browser, server):
     """One hover tool on the map (there were eight, up to three tooltips at once), whose
     tooltips show words ("Leg 2: 21 kn", "Depth 14 m", "Port"), never a column's name; the
@@ -141,11 +147,17 @@ def test_the_map_has_one_hover_tool_with_words_and_its_colour_bars(browser, serv
             m => m.type == 'ColorBar').map(c => c.title);
         const infos = hovers.flatMap(h => h.renderers).map(r => Array.from(
             r.data_source.data.info || ['(no info column)']).map(String));
-        return {hovers: hovers.length, tooltips: hovers.map(h => h.tooltips), bars, infos};
+        const depth = [...f.below, ...f.right].find(m => m.type == 'ColorBar' &&
+                                                      m.title == 'Depth [m]');
+        const palette = depth ? depth.color_mapper.palette : [];
+        return {hovers: hovers.length, tooltips: hovers.map(h => h.tooltips), bars, infos,
+                shallow: palette[0], deep: palette[palette.length - 1]};
     }""")
     assert found["hovers"] == 1, found["hovers"]
     assert found["tooltips"] == [[["", "@{info}"]]] or found["tooltips"] == [[["", "@info"]]]
     assert "Depth [m]" in found["bars"] and "MSI [%]" in found["bars"], found["bars"]
+    # deep water dark, as on a chart (Bokeh's own Blues run the other way)
+    assert luminance(found["deep"]) < luminance(found["shallow"]), found
     words = [w for info in found["infos"] for w in info]
     assert "Port" in words and "Turbine" in words
     assert any(re.fullmatch(r"Depth \d+ m", w) for w in words)

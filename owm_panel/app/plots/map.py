@@ -30,7 +30,7 @@ MARKER_COLOURS = {"vessel": "#00c853", "first failure": "#d50000"}
 #: Leg colours by speed over ground, 0–30 kn (Bokeh's Plasma palette, as the legend under the
 #: map draws them).
 LEG_SPEED_RANGE = (0.0, 30.0)
-#: Depth colours [m] (Blues, deep dark) and the track's MSI colours [%].
+#: Depth colours [m] (Blues, the deep water dark) and the track's MSI colours [%].
 DEPTH_RANGE, MSI_RANGE = (0.0, 30.0), (0.0, 50.0)
 
 
@@ -221,12 +221,15 @@ class MapPlot:
         fig.update(frame_width=frame_width, frame_height=frame_height)
         named = []  # the layers the hover names (their ``info``)
         if bathymetry is not None:
-            depth = LinearColorMapper(palette=Blues256, low=DEPTH_RANGE[0], high=DEPTH_RANGE[1],
-                                      nan_color=(0, 0, 0, 0))
+            # Bokeh's Blues run dark to light: reversed, the deep water is the dark one
+            depth = LinearColorMapper(palette=Blues256[::-1], low=DEPTH_RANGE[0],
+                                      high=DEPTH_RANGE[1], nan_color=(0, 0, 0, 0))
             mesh = ColumnDataSource(data=bathymetry_columns(bathymetry))
+            # each cell's edge in its own colour: anti-aliased edges left light seams
+            shade = {"field": "depth", "transform": depth}
             named.append(fig.quad(left="left", right="right", bottom="bottom", top="top",
-                                  source=mesh, line_alpha=0,
-                                  fill_color={"field": "depth", "transform": depth}))
+                                  source=mesh, fill_color=shade, line_color=shade,
+                                  line_width=1))
             fig.add_layout(ColorBar(color_mapper=depth, title="Depth [m]",
                                     orientation="horizontal", height=10), "below")
         fig.multi_polygons("xs", "ys", source=ColumnDataSource(data=_land_columns(coastline)),
