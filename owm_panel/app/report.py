@@ -131,17 +131,16 @@ def build_report(state: PlanState) -> str:
         figures["figure11"] = plots.comparison_bars(cmp["calibration"], width=PAGE_WIDTH_PX)
     if cmp.get("monthly") is not None:
         figures["figure12"] = plots.monthly_bars(cmp["monthly"], width=PAGE_WIDTH_PX)
-    rendered = figures
     for key, fig in figures.items():
         fig.name = key  # the page template embeds each root by its name
 
     def figure(key):
         return [("html", "<div class='owm-figure'>"), ("root", key), ("html", "</div>")] if (
-            key in rendered) else []
+            key in figures) else []
 
     screen_only = ([("html", "<div class='owm-screen-only'><h2>Comparison with Hs "
                              "thresholds</h2>"), *figure("figure11"), *figure("figure12"),
-                    ("html", "</div>")] if {"figure11", "figure12"} & set(rendered) else [])
+                    ("html", "</div>")] if {"figure11", "figure12"} & set(figures) else [])
     parts = [
         ("html", "<button class='owm-print-button' onclick='window.print()'>Print / PDF</button>"
                  f"<h1>{html.escape(sc.title)}</h1><p>{html.escape(state.summary())}.</p>"
@@ -153,7 +152,7 @@ def build_report(state: PlanState) -> str:
                  "beside them. Synthetic sample data are labelled as such in their files.</p>"),
         *screen_only]
     # file_html bundles only the BokehJS the figures need, inlined (INLINE): no CDN
-    text = file_html(list(rendered.values()), resources=INLINE,
+    text = file_html(list(figures.values()), resources=INLINE,
                      title=f"owm_panel report: {sc.title}", template=_PAGE,
                      template_variables={"parts": parts, "print_css": PRINT_CSS,
                                          "print_when_drawn": _PRINT_WHEN_DRAWN})

@@ -220,7 +220,7 @@ class WindowsView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state = state
         st = state
-        self._drawn_shape = self._shape()
+        self._drawn_shape = self._shape(self._columns(st.grid))
         self._drawn_grid = st.grid is not None
         self._legend = pn.pane.Markdown(self._legend_text(), sizing_mode="stretch_width",
                                         css_classes=["owm-grid-legend"])
@@ -239,13 +239,14 @@ class WindowsView(pn.viewable.Viewer):
         sc = self.state.scenario
         return sorted(float(h) for h in sc.departure_hours)
 
-    def _shape(self):
-        """Days, the departure hours shown and the form (grid or calendar): they fix the
-        plot's size and axes when it is drawn."""
+    def _shape(self, columns):
+        """Days, the departure hours shown and the form (grid or calendar) of the grid's
+        departure columns (:meth:`_columns`): they fix the plot's size and axes when it is
+        drawn."""
         grid, sc = self.state.grid, self.state.scenario
         if grid is not None:
             days = grid.sizes["date"]
-            hours = windows.departure_columns(grid, self._hours())["hour"].values
+            hours = columns["hour"].values
         else:
             days = (sc.end - sc.start).days + 1
             hours = [h for h in sc.window_hours() if h in self._hours()] or sc.window_hours()
@@ -293,7 +294,7 @@ class WindowsView(pn.viewable.Viewer):
         self._sent = shown, selected = self._shown()  # what the plot shows
         if self._drawn_shape[2] == "calendar":
             self._grid_plot = plots.CalendarPlot(shown, selected=selected)
-        else:
+        else:  # as high as the plan's days, also before there is a grid
             height = min(140 + 3 * 24 * self._drawn_shape[0], 720)
             self._grid_plot = plots.WindowGridPlot(self._columns(shown), selected=selected,
                                                    height=height,
@@ -307,10 +308,12 @@ class WindowsView(pn.viewable.Viewer):
     @held
     def _on_change(self, *events):
         grid = self.state.grid
-        if self._shape() != self._drawn_shape or self._drawn_grid != (grid is not None):
+        columns = self._columns(grid)
+        shape = self._shape(columns)
+        if shape != self._drawn_shape or self._drawn_grid != (grid is not None):
             # size and axes are fixed when first drawn; the first results (or none any more)
             # get a new plot too, drawn as a page opened with results is
-            self._drawn_shape, self._drawn_grid = self._shape(), grid is not None
+            self._drawn_shape, self._drawn_grid = shape, grid is not None
             self._legend.object = self._legend_text()
             self._pane.object = self._plot()
             return
@@ -320,8 +323,8 @@ class WindowsView(pn.viewable.Viewer):
         self._sent = shown
         if self._drawn_shape[2] == "calendar":
             self._grid_plot.update(shown[0], selected=shown[1])
-        else:
-            self._grid_plot.update(self._columns(shown[0]), selected=shown[1])
+        else:  # the grid's columns: shown[0] is the state's grid
+            self._grid_plot.update(columns, selected=shown[1])
 
     def _summary(self, evaluated, grid):
         return self.state.summary()
@@ -335,7 +338,7 @@ class WindowsView(pn.viewable.Viewer):
             if departure is not None:
                 st.select_departure(departure)
             return
-        cell = plots.grid_cell(windows.departure_columns(st.grid, self._hours()), x, y)
+        cell = plots.grid_cell(self._columns(st.grid), x, y)
         if cell is not None:
             st.select_cell(*cell)
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from bokeh.models import ColumnDataSource
+from bokeh import events
 from bokeh.plotting import figure
 
-__all__ = ["TOOLS", "columns", "new_figure", "new_source"]
+__all__ = ["TOOLS", "columns", "new_figure", "on_tap"]
 
 #: The tools of a figure. The wheel zooms only once picked in the toolbar: over a plot it
 #: scrolls the page.
@@ -51,6 +51,6 @@ def columns(frame) -> dict:
             for c, v in frame.items()}
 
 
-def new_source(frame) -> ColumnDataSource:
-    """A data source holding :func:`columns` of ``frame``."""
-    return ColumnDataSource(data=columns(frame))
+def on_tap(fig, callback) -> None:
+    """Call ``callback(x, y)`` with the data coordinates of each click on ``fig``."""
+    fig.on_event(events.Tap, lambda event: callback(event.x, event.y))

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from bokeh import events
 from bokeh.models import ColumnDataSource, FixedTicker, HoverTool, Range1d
 
 from ...local_time import local_clocks
-from .figure import columns, new_figure
+from .figure import columns, new_figure, on_tap
 
 __all__ = ["CALENDAR_AFTER_DAYS", "CALENDAR_COLOURS", "CALENDAR_ROW_PX", "GRID_COLOURS",
            "CalendarPlot", "WindowGridPlot", "calendar_departure", "grid_cell",
@@ -63,7 +62,7 @@ _CELL_COLUMNS = ("x0", "y0", "x1", "y1", "colour", "edge", "edge_width", "block"
 
 
 def _cell_frame(grid, *, selected=None, zone=None) -> pd.DataFrame:
-    """The cells of :func:`window_cells` as a table (one row per block, day and hour)."""
+    """The cells of :class:`WindowGridPlot` as a table (one row per block, day and hour)."""
     if grid is None:
         return pd.DataFrame({c: [] for c in _CELL_COLUMNS})
     n = grid.sizes["date"]
@@ -168,7 +167,7 @@ class WindowGridPlot:
 
     def on_tap(self, callback) -> None:
         """Call ``callback(x, y)`` with the data coordinates of a click on the plot."""
-        self.figure.on_event(events.Tap, lambda event: callback(event.x, event.y))
+        on_tap(self.figure, callback)
 
 
 def window_grid_plot(grid, *, selected=None, height=None, zone=None):
@@ -295,7 +294,7 @@ class CalendarPlot:
 
     def on_tap(self, callback) -> None:
         """Call ``callback(x, y)`` with the data coordinates of a click on the plot."""
-        self.figure.on_event(events.Tap, lambda event: callback(event.x, event.y))
+        on_tap(self.figure, callback)
 
 
 def window_calendar(evaluated, *, selected=None):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from bokeh import events
 from bokeh.models import (
     ColorBar,
     ColumnDataSource,
@@ -18,7 +17,7 @@ from bokeh.models import (
 from bokeh.palettes import Blues256, Inferno256, Plasma256
 
 from ...nomenclature import label
-from .figure import columns, new_figure
+from .figure import columns, new_figure, on_tap
 
 __all__ = ["LEG_SPEED_RANGE", "MARKER_COLOURS", "MapPlot", "alternative_route_columns",
            "bathymetry_columns", "failure_marker_columns", "leg_colours", "new_plan_columns",
@@ -301,4 +300,4 @@ class MapPlot:
 
     def on_tap(self, callback) -> None:
         """Call ``callback(lon, lat)`` with the coordinates of a click on the map."""
-        self.figure.on_event(events.Tap, lambda event: callback(event.x, event.y))
+        on_tap(self.figure, callback)

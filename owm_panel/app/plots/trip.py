@@ -103,10 +103,11 @@ def trip_mark_values(verdict) -> list[tuple]:
 
     Parameters
     ----------
-    verdict : dict
+    verdict : dict or None
         ``limits`` (MSI out [%], bow heave [m], MSI in [%]), ``failure`` and ``failure_time``
-        (see :class:`owm_panel.app.state.PlanState`); empty: no marks.
+        (see :class:`owm_panel.app.state.PlanState`); empty or None: no marks.
     """
+    verdict = verdict or {}
     limits = verdict.get("limits", (np.nan,) * 3)
     failure = verdict.get("failure", "")
     return [((limits[1],), verdict["failure_time"] if failure.startswith("operation") else None),
@@ -119,7 +120,7 @@ def trip_limit_columns(trip, verdict) -> list[tuple[dict, dict]]:
     apply to (NaN-separated, the panel's own quantity as the column), and its first failure's
     ``time`` (none when the failure is another panel's)."""
     t, phase, _ = _trip_steps(trip)
-    marks = trip_mark_values(verdict if trip is not None else {})
+    marks = trip_mark_values(verdict if trip is not None else None)
     out = []
     for (limits, failure), name, codes in zip(marks, ("bow_heave", "msi"), ((1,), (0, 2)),
                                               strict=True):
@@ -166,17 +167,16 @@ class TripPlot:
 
     def __init__(self, trip=None, verdict=None, *, adapted=None):
         n = trip_panel_count(trip) if adapted is None else len(_PANELS) - (not adapted)
-        t = _trip_steps(trip)[0]
-        self.x_range = Range1d(*_time_span(t))  # one axis: panning one panel moves them all
-        self._curves = ColumnDataSource(data=trip_curve_columns(trip))
-        if n < len(_PANELS):  # the speed columns only with their panel
-            for k in _TRIP_SPEEDS:
-                self._curves.data.pop(k, None)
+        self._speeds = n == len(_PANELS)
+        curves = self._curve_columns(trip)
+        # one axis: panning one panel moves them all
+        self.x_range = Range1d(*_time_span(curves["time"]))
+        self._curves = ColumnDataSource(data=curves)
         self._spans = ColumnDataSource(data=phase_span_columns(trip))
-        marks = trip_limit_columns(trip, verdict or {})
+        marks = trip_limit_columns(trip, verdict)
         self._limits = [ColumnDataSource(data=limit) for limit, _ in marks]
         self._failures = [ColumnDataSource(data=failure) for _, failure in marks]
-        self._drawn_marks = trip_mark_values((verdict or {}) if trip is not None else {})
+        self._drawn_marks = trip_mark_values(verdict if trip is not None else None)
         self.panels = [self._panel(i, time_axis=i == n - 1) for i in range(n)]
         self.figure = gridplot([[f] for f in self.panels], merge_tools=True,
                                toolbar_location="right", sizing_mode="stretch_width")
@@ -231,22 +231,27 @@ class TripPlot:
         for fig in self.panels:
             fig.on_event(events.MouseMove, moved)
 
-    def update(self, trip, verdict) -> None:
-        """Draw another trip (of the same number of panels) and its verdict."""
+    def _curve_columns(self, trip) -> dict:
+        """:func:`trip_curve_columns`, the speeds only with their panel."""
         data = trip_curve_columns(trip)
-        if len(self.panels) < len(_PANELS):
+        if not self._speeds:
             for k in _TRIP_SPEEDS:
                 data.pop(k, None)
+        return data
+
+    def update(self, trip, verdict) -> None:
+        """Draw another trip (of the same number of panels) and its verdict."""
+        data = self._curve_columns(trip)
         self._curves.data = data
         self._spans.data = phase_span_columns(trip)
-        self.x_range.update(**dict(zip(("start", "end"), _time_span(_trip_steps(trip)[0]),
-                                       strict=True)))
+        start, end = _time_span(data["time"])
+        self.x_range.update(start=start, end=end)
         self.update_marks(trip, verdict, force=True)
 
     def update_marks(self, trip, verdict, *, force=False) -> None:
         """Draw another verdict's limits and failure: only on the panels whose marks change
         (a new MSI limit redraws the MSI panel, not the bow-heave one)."""
-        marks = trip_mark_values(verdict if trip is not None else {})
+        marks = trip_mark_values(verdict if trip is not None else None)
         columns_ = trip_limit_columns(trip, verdict)
         for i, (shown, drawn) in enumerate(zip(marks, self._drawn_marks, strict=True)):
             if force or repr(shown) != repr(drawn):  # repr: NaN limits compare equal
